@@ -1,0 +1,126 @@
+"""Rigid transforms, point-set distances and sampling shared by every module.
+
+Conventions, fixed once here and followed everywhere:
+
+- units are metres;
+- a pose is a (4, 4) float64 homogeneous matrix mapping object-frame points to world-frame
+  points (``x_world = T @ x_object``);
+- point sets are (n, 3) float64 arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+
+def check_points(points: np.ndarray, name: str = "points", min_points: int = 1) -> np.ndarray:
+    """Return ``points`` as an (n, 3) float64 array, or raise ValueError saying what is wrong."""
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name} must be an (n, 3) array, got shape {arr.shape}")
+    if len(arr) < min_points:
+        raise ValueError(f"{name} has {len(arr)} points, at least {min_points} needed")
+    if not np.isfinite(arr).all():
+        bad = int((~np.isfinite(arr)).any(axis=1).sum())
+        raise ValueError(f"{name} contains {bad} points with NaN or inf coordinates")
+    return arr
+
+
+def check_pose(pose: np.ndarray, name: str = "pose") -> np.ndarray:
+    """Return ``pose`` as a (4, 4) float64 rigid transform, or raise ValueError with the reason."""
+    T = np.asarray(pose, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise ValueError(f"{name} must be a (4, 4) matrix, got shape {T.shape}")
+    if not np.isfinite(T).all():
+        raise ValueError(f"{name} contains NaN or inf")
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+        raise ValueError(f"{name} last row must be [0, 0, 0, 1], got {T[3]}")
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        raise ValueError(f"{name} rotation block is not a proper rotation")
+    return T
+
+
+def make_pose(rotation: np.ndarray | Rotation | None = None, translation=None) -> np.ndarray:
+    """Build a (4, 4) pose from a rotation (3x3 matrix or scipy Rotation) and a translation."""
+    T = np.eye(4)
+    if rotation is not None:
+        T[:3, :3] = rotation.as_matrix() if isinstance(rotation, Rotation) else rotation
+    if translation is not None:
+        T[:3, 3] = translation
+    return T
+
+
+def transform_points(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply a (4, 4) pose to (n, 3) points."""
+    return points @ pose[:3, :3].T + pose[:3, 3]
+
+
+def invert_pose(pose: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid (4, 4) pose."""
+    R, t = pose[:3, :3], pose[:3, 3]
+    return make_pose(R.T, -R.T @ t)
+
+
+def frame_from_axis(origin: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """A pose whose origin is ``origin`` and whose z-axis points along ``axis``.
+
+    The x-axis is chosen deterministically (as horizontal as possible), so the frame is a pure
+    function of its inputs.
+    """
+    z = np.asarray(axis, dtype=np.float64)
+    z = z / np.linalg.norm(z)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return make_pose(np.column_stack([x, y, z]), origin)
+
+
+def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Angle in radians of the rotation that takes ``R_a`` to ``R_b``."""
+    cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
+    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Rigid pose (no scale, reflection-safe) minimising ||T(source) - target||² over pairs."""
+    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
+    H = (source - mu_s).T @ (target - mu_t)
+    U, _, Vt = np.linalg.svd(H)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ D @ U.T
+    return make_pose(R, mu_t - R @ mu_s)
+
+
+def nearest_distances(query: np.ndarray, reference: np.ndarray | cKDTree) -> np.ndarray:
+    """Distance from every query point to its nearest reference point."""
+    tree = reference if isinstance(reference, cKDTree) else cKDTree(reference)
+    return tree.query(query, k=1)[0]
+
+
+def chamfer(a: np.ndarray, b: np.ndarray, one_sided: bool = False) -> float:
+    """Mean nearest-neighbour distance (metres, not squared).
+
+    One-sided: from ``a`` to ``b``. Two-sided: the mean of both directions.
+    """
+    d_ab = nearest_distances(a, b).mean()
+    if one_sided:
+        return float(d_ab)
+    return float(0.5 * (d_ab + nearest_distances(b, a).mean()))
+
+
+def farthest_point_sampling(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``k`` points spread out by farthest-point sampling (all if fewer)."""
+    n = len(points)
+    if k >= n:
+        return np.arange(n)
+    chosen = np.empty(k, dtype=np.int64)
+    chosen[0] = rng.integers(n)
+    dist = np.linalg.norm(points - points[chosen[0]], axis=1)
+    for i in range(1, k):
+        chosen[i] = int(np.argmax(dist))
+        dist = np.minimum(dist, np.linalg.norm(points - points[chosen[i]], axis=1))
+    return chosen
