@@ -126,8 +126,8 @@ class Family:
 
     ``build`` validates the parameters (raising ValueError that names the impossible one) and
     returns the object. Sampling draws every field from its range and redraws the whole record
-    when the combination is impossible (e.g. a handle too thick for its loop), so the realised
-    values stay inside the documented ranges.
+    when ``build`` rejects the combination (e.g. a handle too thick for its loop), so the
+    realised values stay inside the documented ranges.
     """
 
     name: str
@@ -136,7 +136,21 @@ class Family:
     distributions: Mapping[str, Distribution]
     build: Callable[[Any], PartObject]
 
-    def sample_params(self, dist: str, rng: np.random.Generator, max_tries: int = 200) -> Any:
+    def sample_params(self, dist: str, rng: np.random.Generator) -> Any:
+        """Draw a valid parameter record from the distribution called ``dist``."""
+        return self._draw(dist, rng)[0]
+
+    def sample(self, dist: str, rng: np.random.Generator) -> PartObject:
+        """Draw a valid object from the distribution called ``dist``."""
+        return self._draw(dist, rng)[1]
+
+    def sample_many(self, dist: str, n: int, seed: int) -> list[PartObject]:
+        """Objects 0..n-1 of a seeded series; object i depends only on (seed, i), not on n."""
+        if n <= 0:
+            raise ValueError(f"number of objects must be positive, got {n}")
+        return [self.sample(dist, np.random.default_rng([seed, i])) for i in range(n)]
+
+    def _draw(self, dist: str, rng: np.random.Generator, max_tries: int = 200):
         if dist not in self.distributions:
             raise ValueError(
                 f"unknown distribution {dist!r} for family {self.name!r}; "
@@ -146,14 +160,10 @@ class Family:
         for _ in range(max_tries):
             params = self.params_type(**{k: r.sample(rng) for k, r in ranges.items()})
             try:
-                params.validate()
+                return params, self.build(params)
             except ValueError:
-                continue
-            return params
+                continue  # an impossible combination: redraw the whole record
         raise RuntimeError(f"{self.name}/{dist}: no valid parameters in {max_tries} draws")
-
-    def sample(self, dist: str, rng: np.random.Generator) -> PartObject:
-        return self.build(self.sample_params(dist, rng))
 
 
 def params_record(params: Any) -> dict[str, Any]:

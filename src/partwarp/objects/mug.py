@@ -12,8 +12,7 @@ from partwarp.objects.primitives import (
     frustum_piece,
     revolve,
     shell_pieces,
-    superellipse_loop,
-    tube,
+    side_handle,
 )
 
 
@@ -91,28 +90,21 @@ def build_mug(params: MugParams) -> PartObject:
     cup_mesh = revolve(np.array(profile))
     cup_pieces = [frustum_piece(r_bottom, r_floor, 0.0, f), *shell_pieces(inner, outer)]
 
-    t = p.handle_thickness
     top, bottom = p.handle_heights()
-    path = superellipse_loop(p.wall_radius, top, bottom, p.handle_reach - t / 2,
-                             p.handle_squareness, embed=w / 2)
-    handle_mesh, handle_pieces = tube(path, t / 2)
-
-    zc = 0.5 * (top + bottom)
-    opening_width = p.handle_reach - 1.5 * t  # wall to the handle's inner surface, mid-height
-    opening_center = [float(p.wall_radius(zc)) + opening_width / 2, 0.0, zc]
+    handle_mesh, handle_pieces, handle_frames, handle_sizes = side_handle(
+        p.wall_radius, top, bottom, p.handle_reach, p.handle_thickness, p.handle_squareness,
+        embed=w / 2)
     frames = {
         "rim": frame_from_axis([0.0, 0.0, H], [0.0, 0.0, 1.0]),
-        "handle_opening": frame_from_axis(opening_center, [0.0, 1.0, 0.0]),
-        "handle_top": frame_from_axis(path[1], [1.0, 0.0, 0.0]),
-        "handle_bottom": frame_from_axis(path[-2], [1.0, 0.0, 0.0]),
+        **{f"handle_{k}": f for k, f in handle_frames.items()},
     }
     sizes = {
         "rim_radius": R,
         "rim_inner_radius": R - w,
         "cup_height": H,
-        "handle_opening_width": opening_width,
-        "handle_opening_height": top - bottom - t,
-        "handle_thickness": t,
+        "handle_opening_width": handle_sizes["opening_width"],
+        "handle_opening_height": handle_sizes["opening_height"],
+        "handle_thickness": p.handle_thickness,
     }
     parts = {
         "cup": Part("cup", cup_mesh, tuple(cup_pieces)),

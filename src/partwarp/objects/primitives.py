@@ -9,14 +9,29 @@ from __future__ import annotations
 
 import numpy as np
 import trimesh
+from scipy.spatial import ConvexHull
 
 SECTIONS = 48  # angular resolution of solids of revolution
 TUBE_SIDES = 16  # vertices around a tube's cross-section
 
 
 def convex_hull(points: np.ndarray) -> trimesh.Trimesh:
-    """Convex hull of points as a watertight mesh."""
-    return trimesh.convex.convex_hull(np.asarray(points, dtype=np.float64))
+    """Convex hull of points as a watertight mesh with outward normals.
+
+    Straight from qhull (scipy), orienting each facet by qhull's outward plane normal: about
+    five times faster than ``trimesh.convex.convex_hull``, which matters with ~100 pieces an
+    object.
+    """
+    hull = ConvexHull(np.asarray(points, dtype=np.float64))
+    faces = hull.simplices.copy()
+    v = hull.points
+    normals = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+    flip = np.einsum("ij,ij->i", normals, hull.equations[:, :3]) < 0
+    faces[flip] = faces[flip][:, ::-1]
+    used = np.unique(faces)
+    remap = np.full(len(v), -1)
+    remap[used] = np.arange(len(used))
+    return trimesh.Trimesh(v[used], remap[faces], process=False)
 
 
 def revolve(profile: np.ndarray, sections: int = SECTIONS) -> trimesh.Trimesh:
@@ -164,3 +179,40 @@ def resample_by_length(path: np.ndarray, samples: int) -> np.ndarray:
     s = np.concatenate([[0.0], np.cumsum(seg)])
     target = np.linspace(0.0, s[-1], samples)
     return np.column_stack([np.interp(target, s, path[:, i]) for i in range(path.shape[1])])
+
+
+def rotate_about_z(mesh: trimesh.Trimesh, degrees: float) -> trimesh.Trimesh:
+    """A copy of ``mesh`` rotated about +z."""
+    out = mesh.copy()
+    out.apply_transform(trimesh.transformations.rotation_matrix(np.radians(degrees), [0, 0, 1]))
+    return out
+
+
+def side_handle(wall_x, z_top: float, z_bottom: float, reach: float, thickness: float,
+                squareness: float, embed: float, azimuth: float = 0.0):
+    """A loop handle on the side of a body of revolution whose radius at height z is wall_x(z).
+
+    ``reach`` is how far the handle's outer surface stands out from the wall, ``thickness`` the
+    diameter of its round cross-section; ``azimuth`` (degrees about +z, 0 = +x) says where it
+    sits. Returns (mesh, convex pieces, frames, sizes) where the frames are ``opening`` (origin at
+    the centre of the hole, z-axis through it), ``top`` and ``bottom`` (the attachments, z-axis
+    pointing out of the wall), and the sizes give the hole's width and height.
+    """
+    from partwarp.geometry import frame_from_axis
+
+    path = superellipse_loop(wall_x, z_top, z_bottom, reach - thickness / 2, squareness, embed)
+    mesh, pieces = tube(path, thickness / 2)
+    zc = 0.5 * (z_top + z_bottom)
+    width = reach - 1.5 * thickness  # from the wall to the handle's inner surface, mid-height
+    frames = {
+        "opening": frame_from_axis([float(wall_x(zc)) + width / 2, 0.0, zc], [0.0, 1.0, 0.0]),
+        "top": frame_from_axis(path[1], [1.0, 0.0, 0.0]),
+        "bottom": frame_from_axis(path[-2], [1.0, 0.0, 0.0]),
+    }
+    if azimuth:
+        spin = trimesh.transformations.rotation_matrix(np.radians(azimuth), [0, 0, 1])
+        mesh = rotate_about_z(mesh, azimuth)
+        pieces = [rotate_about_z(p, azimuth) for p in pieces]
+        frames = {k: spin @ f for k, f in frames.items()}
+    sizes = {"opening_width": width, "opening_height": z_top - z_bottom - thickness}
+    return mesh, pieces, frames, sizes

@@ -1,0 +1,40 @@
+"""The ``partwarp`` command: one sub-command group per job, each a thin layer over the library."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from partwarp import __version__
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from partwarp.cli import objects
+
+    parser = argparse.ArgumentParser(
+        prog="partwarp",
+        description="One-shot, cross-geometry skill transfer by part decomposition.")
+    parser.add_argument("--version", action="version", version=f"partwarp {__version__}")
+    groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
+    objects.add_parser(groups)
+    try:
+        from partwarp.cli import models
+    except ImportError:  # the shape-model commands are not installed in this build
+        pass
+    else:
+        models.add_parser(groups)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileExistsError, FileNotFoundError, RuntimeError) as err:
+        print(f"partwarp: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""Parts shared by pouring vessels (teapots, watering cans): body, spout, handle, lid.
+
+Both families are the same kinds of part in different proportions, which is what lets a skill
+learned on teapots transfer to watering cans with part equivalences given by hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from partwarp.geometry import frame_from_axis
+from partwarp.objects.base import Part, require_positive
+from partwarp.objects.primitives import (
+    convex_hull,
+    frustum_piece,
+    resample_by_length,
+    revolve,
+    side_handle,
+    tube,
+)
+
+
+@dataclass(frozen=True)
+class Body:
+    """A solid, convex body of revolution with a superellipse profile.
+
+    radius: widest radius, reached at height bulge * height. roundness: superellipse exponent
+    of the profile (2 = elliptical, larger = boxier). bottom, top: radius of the flat bottom and
+    of the flat top, as fractions of radius.
+    """
+
+    radius: float
+    height: float
+    roundness: float
+    bottom: float
+    top: float
+    bulge: float
+
+    def validate(self) -> None:
+        require_positive(body_radius=self.radius, body_height=self.height)
+        if not 1.2 <= self.roundness <= 10:
+            raise ValueError(f"body roundness must be in [1.2, 10], got {self.roundness}")
+        for name, v in (("body bottom", self.bottom), ("body top", self.top)):
+            if not 0.1 <= v < 1.0:
+                raise ValueError(f"{name} must be a fraction of the radius in [0.1, 1), got {v}")
+        if not 0.2 <= self.bulge <= 0.8:
+            raise ValueError(f"body bulge must be in [0.2, 0.8], got {self.bulge}")
+
+    def radius_at(self, z):
+        """Radius of the body's surface at height z (vectorised; z within [0, height])."""
+        p, zc = self.roundness, self.bulge * self.height
+        z = np.asarray(z, dtype=np.float64)
+        a_bottom = zc / (1 - self.bottom**p) ** (1 / p)
+        a_top = (self.height - zc) / (1 - self.top**p) ** (1 / p)
+        a = np.where(z < zc, a_bottom, a_top)
+        u = np.clip(np.abs(z - zc) / a, 0.0, 1.0)
+        return self.radius * (1 - u**p) ** (1 / p)
+
+    def build(self) -> Part:
+        z = np.linspace(0.0, self.height, 48)
+        profile = np.vstack([[0.0, 0.0], np.column_stack([self.radius_at(z), z]),
+                             [0.0, self.height]])
+        mesh = revolve(profile)
+        return Part("body", mesh, (convex_hull(mesh.vertices),))
+
+
+def build_spout(body: Body, height: float, angle: float, curve: float, length: float,
+                base_radius: float, tip_radius: float, samples: int = 32):
+    """A tapered tube leaving the body on its +x side.
+
+    height: where its axis leaves the body, as a fraction of body height. angle: elevation at
+    the base (degrees above horizontal); curve: how much it bends upward along its length
+    (degrees). Returns (part, frames) with frames ``spout_tip`` (z along the pouring direction)
+    and ``spout_base``.
+    """
+    require_positive(spout_length=length, spout_base_radius=base_radius,
+                     spout_tip_radius=tip_radius)
+    if tip_radius > base_radius:
+        raise ValueError(f"spout tip radius {tip_radius} m exceeds its base radius {base_radius} m")
+    if not 0.0 <= angle + curve <= 85.0:
+        raise ValueError(f"spout elevation {angle} + curve {curve} degrees must stay in [0, 85]")
+    zs = height * body.height
+    el = np.radians(angle)
+    # Bury the base cap: its lowest/highest points span zs +- r cos(el) and stick out by r sin(el).
+    span = np.linspace(zs - base_radius * np.cos(el), zs + base_radius * np.cos(el), 9)
+    if span[0] < 0.0 or span[-1] > body.height:
+        raise ValueError(f"spout at height {height} leaves the body (radius {base_radius} m)")
+    x0 = float(body.radius_at(span).min()) - base_radius * np.sin(el) - 0.001
+    inside = float(body.radius_at(zs)) - x0  # buried length along x before the spout emerges
+    s = np.linspace(0.0, 1.0, 20 * samples)
+    total = inside / max(np.cos(el), 0.2) + length
+    phi = el + np.radians(curve) * s  # elevation along the spout
+    ds = total / (len(s) - 1)
+    steps = np.column_stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)]) * ds
+    path = np.vstack([[x0, 0.0, zs], [x0, 0.0, zs] + np.cumsum(steps[:-1], axis=0)])
+    path = resample_by_length(path, samples)
+    radii = np.linspace(base_radius, tip_radius, samples)
+    mesh, pieces = tube(path, radii)
+    tangent = path[-1] - path[-2]
+    frames = {
+        "spout_tip": frame_from_axis(path[-1], tangent),
+        "spout_base": frame_from_axis(path[0], path[1] - path[0]),
+    }
+    return Part("spout", mesh, tuple(pieces)), frames
+
+
+def build_back_handle(body: Body, top: float, bottom: float, reach: float, thickness: float,
+                      squareness: float):
+    """A loop handle on the body's -x side (opposite the spout); heights as fractions."""
+    handle_mesh, pieces, frames, sizes = side_handle(
+        body.radius_at, top * body.height, bottom * body.height, reach, thickness, squareness,
+        embed=thickness, azimuth=180.0)
+    return (Part("handle", handle_mesh, tuple(pieces)),
+            {f"handle_{k}": f for k, f in frames.items()},
+            {f"handle_{k}": v for k, v in sizes.items()})
+
+
+def build_lid(body: Body, radius: float, height: float) -> tuple[Part, dict]:
+    """A disc with a knob resting on the body's flat top; radius as a fraction of the top."""
+    require_positive(lid_radius=radius, lid_height=height)
+    top_radius = body.top * body.radius
+    if radius > 1.0:
+        raise ValueError(f"lid radius {radius} is wider than the body's top (fraction <= 1)")
+    rl, H = radius * top_radius, body.height
+    rk, hk = 0.3 * rl, 0.8 * height
+    mesh = revolve(np.array([[0, H], [rl, H], [rl, H + height], [rk, H + height],
+                             [rk, H + height + hk], [0, H + height + hk]]))
+    pieces = (frustum_piece(rl, rl, H, H + height),
+              frustum_piece(rk, rk, H + height, H + height + hk))
+    frames = {"lid_knob": frame_from_axis([0.0, 0.0, H + height + hk], [0.0, 0.0, 1.0])}
+    return Part("lid", mesh, pieces), frames
+

@@ -1,0 +1,1 @@
+"""PyBullet simulation: bodies from part objects (more in the benchmark issue)."""

@@ -1,0 +1,1 @@
+"""Pictures and interactive views (needs the ``viz`` extra: matplotlib, plotly)."""
