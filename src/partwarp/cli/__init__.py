@@ -9,7 +9,7 @@ from partwarp import __version__
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from partwarp.cli import objects
+    from partwarp.cli import models, objects
 
     parser = argparse.ArgumentParser(
         prog="partwarp",
@@ -17,12 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"partwarp {__version__}")
     groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
     objects.add_parser(groups)
-    try:
-        from partwarp.cli import models
-    except ImportError:  # the shape-model commands are not installed in this build
-        pass
-    else:
-        models.add_parser(groups)
+    models.add_parser(groups)
     return parser
 
 

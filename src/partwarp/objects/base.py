@@ -1,4 +1,4 @@
-"""An object made of named parts, and the parameter distributions that procedural families draw from."""
+"""An object made of named parts, and the parameter distributions that families draw from."""
 
 from __future__ import annotations
 

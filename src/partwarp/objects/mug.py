@@ -60,7 +60,8 @@ class MugParams:
         if self.floor >= 0.5 * self.cup_height:
             raise ValueError(f"floor {self.floor} m is too thick for height {self.cup_height} m")
         if not 1.5 <= self.handle_squareness <= 10:
-            raise ValueError(f"handle_squareness must be in [1.5, 10], got {self.handle_squareness}")
+            raise ValueError(
+                f"handle_squareness must be in [1.5, 10], got {self.handle_squareness}")
         top, bottom = self.handle_heights()
         t = self.handle_thickness
         if top + t / 2 > self.cup_height - 0.002 or bottom - t / 2 < 0.002:

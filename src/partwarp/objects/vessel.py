@@ -88,14 +88,22 @@ def build_spout(body: Body, height: float, angle: float, curve: float, length: f
     if span[0] < 0.0 or span[-1] > body.height:
         raise ValueError(f"spout at height {height} leaves the body (radius {base_radius} m)")
     x0 = float(body.radius_at(span).min()) - base_radius * np.sin(el) - 0.001
-    inside = float(body.radius_at(zs)) - x0  # buried length along x before the spout emerges
-    s = np.linspace(0.0, 1.0, 20 * samples)
-    total = inside / max(np.cos(el), 0.2) + length
-    phi = el + np.radians(curve) * s  # elevation along the spout
-    ds = total / (len(s) - 1)
-    steps = np.column_stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)]) * ds
-    path = np.vstack([[x0, 0.0, zs], [x0, 0.0, zs] + np.cumsum(steps[:-1], axis=0)])
-    path = resample_by_length(path, samples)
+    # March along the centre line: straight while buried, then bending by ``curve`` over the
+    # exposed ``length``.
+    step = 2e-4
+    buried = [np.array([x0, 0.0, zs])]
+    direction = np.array([np.cos(el), 0.0, np.sin(el)])
+    while buried[-1][0] < body.radius_at(min(buried[-1][2], body.height)) and (
+            buried[-1][2] < body.height):
+        buried.append(buried[-1] + step * direction)
+    phi = el + np.radians(curve) * np.linspace(0.0, 1.0, int(length / step))
+    exposed = buried[-1] + np.cumsum(
+        step * np.column_stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)]), axis=0)
+    buried_length = step * (len(buried) - 1)
+    if buried_length > 0.3 * length:
+        raise ValueError(f"spout at height {height} and angle {angle} runs "
+                         f"{buried_length * 1e3:.0f} mm inside the body: lower it or flatten it")
+    path = resample_by_length(np.vstack([buried, exposed]), samples)
     radii = np.linspace(base_radius, tip_radius, samples)
     mesh, pieces = tube(path, radii)
     tangent = path[-1] - path[-2]

@@ -1,0 +1,117 @@
+"""``partwarp models``: train shape models from objects, fit a model to a point cloud."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+WHOLE = "whole"
+"""File stem of the whole-object model (all parts concatenated)."""
+
+
+def add_parser(groups: argparse._SubParsersAction) -> None:
+    parser = groups.add_parser("models", help="shape models: train from meshes, fit to clouds")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="ACTION")
+
+    train = sub.add_parser("train", help="train one model per part plus a whole-object model")
+    source = train.add_mutually_exclusive_group(required=True)
+    source.add_argument("family", nargs="?", help="built-in family to sample training objects from")
+    source.add_argument("--examples", type=Path, help="folder of object folders, each holding "
+                        "one mesh per part named <part>.obj|ply|stl|glb")
+    train.add_argument("--n", type=int, default=5, help="built-in objects to train on (default 5)")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--components", type=int, default=None,
+                       help="PCA components (default: examples - 1, at most 8)")
+    train.add_argument("--out", type=Path, required=True, help="output folder")
+    train.add_argument("--force", action="store_true", help="overwrite existing model files")
+    train.set_defaults(func=_train)
+
+    fit = sub.add_parser("fit", help="fit a model to a point cloud (.npy, .ply, .pcd)")
+    fit.add_argument("model", type=Path, help="a model file written by 'models train'")
+    fit.add_argument("--cloud", type=Path, required=True, help="observed points, world frame")
+    fit.add_argument("--mode", choices=("upright", "any"), default="upright")
+    fit.add_argument("--seed", type=int, default=0)
+    fit.add_argument("--out", type=Path, required=True,
+                     help="fit JSON; the reconstruction goes next to it as <stem>.points.npy, "
+                     "<stem>.points.ply and <stem>.mesh.obj")
+    fit.add_argument("--force", action="store_true", help="overwrite existing output files")
+    fit.set_defaults(func=_fit)
+
+
+def _check_free(paths: list[Path], force: bool) -> None:
+    existing = [str(p) for p in paths if p.exists()]
+    if existing and not force:
+        raise FileExistsError(f"{', '.join(existing)} already exist(s); use --force to overwrite")
+
+
+def _train(args: argparse.Namespace) -> int:
+    from partwarp.warp import train_shape_model
+
+    rng = np.random.default_rng(args.seed)
+    if args.examples is not None:
+        objects, source = _load_examples(args.examples), str(args.examples)
+    else:
+        from partwarp.objects import get_family
+
+        family = get_family(args.family)
+        if args.n < 2:
+            raise ValueError(f"--n must be at least 2 to learn shape variation, got {args.n}")
+        objects, source = [family.sample("train", rng) for _ in range(args.n)], args.family
+    part_names = objects[0].part_names
+    for i, obj in enumerate(objects):
+        if obj.part_names != part_names:
+            raise ValueError(f"example {i} has parts {obj.part_names}, example 0 {part_names}")
+    if WHOLE in part_names:
+        raise ValueError(f"a part may not be called {WHOLE!r} (reserved for the whole object)")
+    stems = [*part_names, WHOLE] if len(part_names) > 1 else list(part_names)
+    outputs = [args.out / f"{stem}.npz" for stem in stems]
+    _check_free(outputs, args.force)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for stem, path in zip(stems, outputs, strict=True):
+        meshes = [o.mesh() if stem == WHOLE else o.parts[stem].mesh for o in objects]
+        model = train_shape_model(meshes, rng, n_components=args.components, metadata={
+            "category": objects[0].category, "part": stem, "source": source, "seed": args.seed})
+        model.save(path)
+        print(f"{path}: {model.n_components} components from {len(meshes)} examples")
+    return 0
+
+
+def _load_examples(folder: Path) -> list:
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: not a folder of example objects")
+    from partwarp.objects.io import load_part_folder
+
+    subfolders = sorted(p for p in folder.iterdir() if p.is_dir())
+    if len(subfolders) < 2:
+        raise ValueError(f"{folder}: needs at least 2 object folders, found {len(subfolders)}")
+    return [load_part_folder(p, category=folder.name, collision=False) for p in subfolders]
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from partwarp.clouds import load_cloud, save_cloud
+    from partwarp.warp import ShapeModel, fit_shape
+
+    model = ShapeModel.load(args.model)
+    cloud = load_cloud(args.cloud)
+    stem = args.out.with_suffix("")
+    outputs = {"json": args.out, "npy": Path(f"{stem}.points.npy"),
+               "ply": Path(f"{stem}.points.ply")}
+    if model.has_mesh:
+        outputs["obj"] = Path(f"{stem}.mesh.obj")
+    _check_free(list(outputs.values()), args.force)
+    result = fit_shape(model, cloud, mode=args.mode, rng=args.seed)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    points = result.points(model)
+    save_cloud(outputs["npy"], points)
+    save_cloud(outputs["ply"], points)
+    if "obj" in outputs:
+        result.mesh(model).export(outputs["obj"])
+    record = {"model": str(args.model), "cloud": str(args.cloud), "seed": args.seed,
+              **result.to_dict(), "outputs": {k: str(v) for k, v in outputs.items()}}
+    outputs["json"].write_text(json.dumps(record, indent=2) + "\n")
+    print(f"{args.out}: chamfer {result.chamfer_m * 1e3:.2f} mm, cost {result.cost:.3f}, "
+          f"{result.time_s:.2f} s")
+    return 0

@@ -1,0 +1,347 @@
+"""Inference: the latent, pose and scale of a shape model that explain an observed cloud.
+
+World model points are ``p_i = s R y_i(v) + t`` with ``y(v) = canonical + mean + C v`` (linear in
+the latent ``v``). The objective is
+
+    E = sum_j w_j |p_{m(j)} - x_j|^2 / noise^2
+        + prior_weight * (sum_k v_k^2 / var_k + (log s / scale_std)^2)
+
+where ``m(j)`` is the nearest model point of observed point ``x_j`` within its match group (a
+one-sided Chamfer that tolerates occlusion), the worst ``trim`` fraction of each group is dropped
+(stray points), and the weights make every group contribute its mean. Groups default to one
+(all observed points against all model points); per-point integer labels for observed and model
+points restrict matches to equal labels, one group per label value and labelling.
+
+Algorithm: (1) many rigid starts (yaws, or rotations for any pose) are aligned at once against the
+mean shape by a few vectorised trimmed-ICP steps with closed-form (Kabsch / yaw Procrustes) updates;
+(2) the best few are refined by damped Gauss-Newton over latent, rotation, translation and log-scale
+with KD-tree correspondences recomputed each step, stopping early when the cost stalls.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from partwarp.geometry import check_points, make_pose, transform_points
+from partwarp.warp.model import ShapeModel
+
+Mode = Literal["upright", "any"]
+Groups = list[tuple[np.ndarray, np.ndarray]]
+"""Match groups: (observed indices, model-point indices); each observed point of a group is
+matched to its nearest model point among the group's model points."""
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """Settings of :func:`fit_shape`; lengths in metres.
+
+    ``n_starts``: rigid starts (default 12 yaws upright, 60 rotations any pose);
+    ``coarse_points``: observed points used to rank starts; ``n_refine``: starts kept for
+    Gauss-Newton; ``max_points``: observed points kept (random subset); ``noise``: residual
+    scale of the data term; ``scale_std``: prior std of
+    log-scale (``fit_scale=False`` fixes s = 1).
+    """
+
+    n_starts: int | None = None
+    n_refine: int = 3
+    coarse_iterations: int = 8
+    coarse_points: int = 150
+    max_iterations: int = 30
+    tolerance: float = 1e-4
+    trim: float = 0.03
+    point_weight: float = 0.1
+    noise: float = 0.002
+    prior_weight: float = 0.01
+    fit_scale: bool = True
+    scale_std: float = 0.05
+    max_points: int = 500
+    min_points: int = 10
+
+
+@dataclass(frozen=True)
+class Fit:
+    """The result of a fit: world points are ``pose @ (scale * model.generate_points(latent))``.
+
+    ``latent`` (d,); ``pose`` (4, 4) object -> world; ``cost``: the objective E at the optimum
+    (about 1 + prior when residuals are at the noise level); ``chamfer_m``: mean distance (metres)
+    of the kept observed points to the model, the easiest number to judge a fit by;
+    ``iterations``: Gauss-Newton steps of the winning start.
+    """
+
+    latent: np.ndarray
+    pose: np.ndarray
+    scale: float
+    cost: float
+    chamfer_m: float
+    iterations: int
+    time_s: float
+    mode: str
+    n_starts: int
+    n_observed: int
+    extra: dict = field(default_factory=dict)
+
+    def points(self, model: ShapeModel) -> np.ndarray:
+        """The complete reconstructed surface (N, 3) in the world frame."""
+        return transform_points(self.pose, self.scale * model.generate_points(self.latent))
+
+    def mesh(self, model: ShapeModel) -> trimesh.Trimesh:
+        """The warped canonical mesh in the world frame."""
+        mesh = model.generate_mesh(self.latent)
+        mesh.vertices = transform_points(self.pose, self.scale * mesh.vertices)
+        return mesh
+
+    def to_dict(self) -> dict:
+        """JSON-friendly record."""
+        return {"latent": self.latent.tolist(), "pose": self.pose.tolist(), "scale": self.scale,
+                "cost": self.cost, "chamfer_m": self.chamfer_m, "iterations": self.iterations,
+                "time_s": self.time_s, "mode": self.mode, "n_starts": self.n_starts,
+                "n_observed": self.n_observed, **self.extra}
+
+
+def label_groups(observed_labels: Sequence[np.ndarray], model_labels: Sequence[np.ndarray],
+                 n_observed: int, n_model: int) -> Groups:
+    """Match groups from labellings: one group per (labelling, label value).
+
+    ``observed_labels[r]`` (n_observed,) and ``model_labels[r]`` (n_model,) are integer labels
+    of relation/labelling ``r``; an observed point only matches model points with its label.
+    """
+    if len(observed_labels) != len(model_labels):
+        raise ValueError(f"{len(observed_labels)} observed labellings but "
+                         f"{len(model_labels)} model labellings")
+    groups: Groups = []
+    for r, (obs, mod) in enumerate(zip(observed_labels, model_labels, strict=True)):
+        obs, mod = np.asarray(obs), np.asarray(mod)
+        if obs.shape != (n_observed,) or mod.shape != (n_model,):
+            raise ValueError(f"labelling {r}: expected shapes ({n_observed},) and ({n_model},), "
+                             f"got {obs.shape} and {mod.shape}")
+        for value in np.unique(obs):
+            model_idx = np.flatnonzero(mod == value)
+            if len(model_idx) == 0:
+                raise ValueError(f"labelling {r}: label {value} has observed but no model points")
+            groups.append((np.flatnonzero(obs == value), model_idx))
+    return groups
+
+
+def fit_shape(
+    model: ShapeModel,
+    cloud: np.ndarray,
+    mode: Mode = "upright",
+    rng: np.random.Generator | int = 0,
+    options: FitOptions | None = None,
+    observed_labels: Sequence[np.ndarray] | None = None,
+    model_labels: Sequence[np.ndarray] | None = None,
+) -> Fit:
+    """Fit ``model`` to an observed cloud (n, 3) in the world frame.
+
+    ``mode``: "upright" (rotation about world z only) or "any" (full SE(3)). ``rng``: a
+    Generator or seed; the same seed gives the same fit. ``observed_labels`` / ``model_labels``:
+    optional sequences of integer label arrays, (n,) and (model.n_points,); see
+    :func:`label_groups`.
+    """
+    t0 = time.perf_counter()
+    opt = options or FitOptions()
+    if mode not in ("upright", "any"):
+        raise ValueError(f"mode must be 'upright' or 'any', got {mode!r}")
+    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    cloud = check_points(cloud, "observed cloud", min_points=opt.min_points)
+    if (observed_labels is None) != (model_labels is None):
+        raise ValueError("give both observed_labels and model_labels, or neither")
+    # a random subset: the cloud is already spread over the surface by the sensor
+    keep = rng.permutation(len(cloud))[: opt.max_points]
+    x = cloud[keep]
+    if observed_labels is None:
+        groups = [(np.arange(len(x)), np.arange(model.n_points))]
+    else:
+        groups = label_groups([np.asarray(o)[keep] for o in observed_labels], model_labels,
+                              len(x), model.n_points)
+
+    mean_shape = model.generate_points(None)
+    rotations = _start_rotations(mode, opt.n_starts, rng)
+    # the first points of the random subset are a smaller random subset: enough to rank starts
+    coarse_groups = [(o[o < opt.coarse_points], m) for o, m in groups]
+    coarse_groups = [(o, m) for o, m in coarse_groups if len(o)] or groups
+    coarse_R, coarse_t, coarse_cost = _coarse_align(mean_shape, x, coarse_groups, rotations,
+                                                    mode, opt)
+    best = None
+    for s in np.argsort(coarse_cost)[: opt.n_refine]:
+        result = _refine(model, x, groups, coarse_R[s], coarse_t[s], mode, opt)
+        if best is None or result[0] < best[0]:
+            best = result
+    cost, v, R, t, scale, chamfer_m, iterations = best
+    return Fit(latent=v, pose=make_pose(R, t), scale=scale, cost=cost, chamfer_m=chamfer_m,
+               iterations=iterations, time_s=time.perf_counter() - t0, mode=mode,
+               n_starts=len(rotations), n_observed=len(x))
+
+
+def _start_rotations(mode: Mode, n_starts: int | None, rng: np.random.Generator) -> np.ndarray:
+    """(S, 3, 3) start rotations: evenly spaced yaws, or a rotation group / random rotations."""
+    if mode == "upright":
+        n = n_starts or 12
+        yaws = rng.uniform(0, 2 * np.pi / n) + np.arange(n) * 2 * np.pi / n
+        return _yaw_matrices(yaws)
+    n = n_starts or 60
+    offset = Rotation.random(random_state=rng)
+    if n == 60:  # the icosahedral group covers SO(3) evenly (max gap about 37 degrees)
+        return (offset * Rotation.create_group("I")).as_matrix()
+    return (offset * Rotation.random(n, random_state=rng)).as_matrix()
+
+
+def _match(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float,
+           trees: list[cKDTree] | None = None):
+    """Trimmed nearest-model-point matches for every group.
+
+    Returns observed indices, model indices, weights (summing to 1) and distances, all (m,).
+    """
+    obs_all, mod_all, w_all, d_all = [], [], [], []
+    for g, (obs, mod) in enumerate(groups):
+        tree = trees[g] if trees is not None else cKDTree(points[mod])
+        d, j = tree.query(x[obs], k=1)
+        n_keep = max(1, int(np.ceil((1.0 - trim) * len(obs))))
+        kept = np.argpartition(d, n_keep - 1)[:n_keep] if n_keep < len(obs) else slice(None)
+        obs_all.append(obs[kept])
+        mod_all.append(mod[j[kept]])
+        d_all.append(d[kept])
+        w_all.append(np.full(n_keep, 1.0 / (n_keep * len(groups))))
+    return (np.concatenate(obs_all), np.concatenate(mod_all), np.concatenate(w_all),
+            np.concatenate(d_all))
+
+
+def _coarse_align(shape: np.ndarray, x: np.ndarray, groups: Groups, rotations: np.ndarray,
+                  mode: Mode, opt: FitOptions):
+    """Vectorised trimmed ICP of the mean shape from S start rotations.
+
+    Returns rotations (S, 3, 3), translations (S, 3) and the weighted mean squared residual (S,).
+    """
+    trees = [cKDTree(shape[mod]) for _, mod in groups]
+    R = rotations.copy()
+    t = x.mean(0) - np.einsum("sij,j->si", R, shape.mean(0))
+    n_groups = len(groups)
+    for it in range(opt.coarse_iterations + 1):
+        src, dst, wts, cost = [], [], [], 0.0
+        for (obs, mod), tree in zip(groups, trees, strict=True):
+            # observed points in each start's model frame: R^T (x - t), (S, m, 3)
+            z = np.einsum("sji,smj->smi", R, x[obs][None] - t[:, None])
+            d, j = tree.query(z.reshape(-1, 3), k=1)
+            d, j = d.reshape(len(R), -1), j.reshape(len(R), -1)
+            n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(obs))))
+            kept = np.argsort(d, axis=1)[:, :n_keep]
+            cost = cost + (np.take_along_axis(d, kept, 1) ** 2).mean(1) / n_groups
+            src.append(shape[mod][np.take_along_axis(j, kept, 1)])
+            dst.append(x[obs][kept])
+            wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
+        if it == opt.coarse_iterations:
+            return R, t, cost
+        R, t = _weighted_rigid(np.concatenate(src, 1), np.concatenate(dst, 1),
+                               np.concatenate(wts), mode)
+    raise AssertionError("unreachable")
+
+
+def _weighted_rigid(a: np.ndarray, b: np.ndarray, w: np.ndarray, mode: Mode):
+    """Batched weighted least-squares rigid maps a -> b; a, b (S, m, 3), w (m,) summing to 1.
+
+    Upright: rotation about z only (2-D Procrustes); any: Kabsch with reflection guard.
+    """
+    mu_a, mu_b = np.einsum("m,smi->si", w, a), np.einsum("m,smi->si", w, b)
+    ac, bc = a - mu_a[:, None], b - mu_b[:, None]
+    H = np.einsum("m,smi,smj->sij", w, ac, bc)
+    if mode == "upright":
+        theta = np.arctan2(H[:, 0, 1] - H[:, 1, 0], H[:, 0, 0] + H[:, 1, 1])
+        R = _yaw_matrices(theta)
+    else:
+        U, _, Vt = np.linalg.svd(H)
+        sign = np.sign(np.linalg.det(np.einsum("sji,skj->sik", Vt, U)))
+        D = np.tile(np.eye(3), (len(H), 1, 1))
+        D[:, 2, 2] = sign
+        R = np.einsum("sji,sjk,slk->sil", Vt, D, U)
+    return R, mu_b - np.einsum("sij,sj->si", R, mu_a)
+
+
+def _refine(model: ShapeModel, x: np.ndarray, groups: Groups, R: np.ndarray, t: np.ndarray,
+            mode: Mode, opt: FitOptions):
+    """Damped Gauss-Newton over (latent, rotation, translation, log-scale) from one start.
+
+    Returns (cost, latent, R, t, scale, chamfer_m, iterations) of the best state visited.
+    """
+    n = model.n_points
+    base = model.points + model.mean[:n]
+    comps = model.components[:, :n]  # (d, N, 3)
+    d = model.n_components
+    prior_diag = opt.prior_weight / model.variances
+    v, log_s = np.zeros(d), 0.0
+    best, previous = None, np.inf
+    n_rot = 1 if mode == "upright" else 3
+    for it in range(opt.max_iterations + 1):
+        s = np.exp(log_s)
+        y = base + np.tensordot(v, comps, axes=1)
+        q = s * y @ R.T
+        obs, mod, w, dist = _match(q + t, x, groups, opt.trim)
+        r = q[mod] + t - x[obs]  # (m, 3)
+        # the warp's effect on normals is ignored: canonical normals, rotated
+        normal = model.normals[mod] @ R.T  # (m, 3)
+        r_plane = np.einsum("mi,mi->m", normal, r)
+        prior = prior_diag @ v**2 + opt.prior_weight * (log_s / opt.scale_std) ** 2
+        data = w @ (r_plane**2 + opt.point_weight * (r**2).sum(1)) / opt.noise**2
+        cost = float(data + prior)
+        if best is None or cost < best[0]:
+            best = (cost, v.copy(), R.copy(), t.copy(), float(s), float(w @ dist), it)
+        if it == opt.max_iterations or previous - cost < opt.tolerance * cost:
+            break
+        previous = cost
+        # Jacobian of r (m, 3, p): latent, rotation (left increment), translation, log-scale
+        qm = q[mod]
+        j_lat = s * np.einsum("ij,dmj->mid", R, comps[:, mod])
+        if mode == "upright":
+            j_rot = np.stack([-qm[:, 1], qm[:, 0], np.zeros(len(qm))], 1)[:, :, None]
+        else:
+            j_rot = -_skew(qm)
+        blocks = [j_lat, j_rot, np.broadcast_to(np.eye(3), (len(qm), 3, 3))]
+        if opt.fit_scale:
+            blocks.append(qm[:, :, None])
+        J = np.concatenate(blocks, axis=2)
+        J_plane = np.einsum("mi,mip->mp", normal, J)  # (m, p), normal held fixed
+        wn = w / opt.noise**2
+        H = (J_plane * wn[:, None]).T @ J_plane
+        g = (J_plane * wn[:, None]).T @ r_plane
+        if opt.point_weight > 0:
+            Jw = J * (opt.point_weight * wn)[:, None, None]
+            H += np.einsum("mip,miq->pq", Jw, J)
+            g += np.einsum("mip,mi->p", Jw, r)
+        H[:d, :d] += np.diag(prior_diag)
+        g[:d] += prior_diag * v
+        if opt.fit_scale:
+            H[-1, -1] += opt.prior_weight / opt.scale_std**2
+            g[-1] += opt.prior_weight * log_s / opt.scale_std**2
+        H += 1e-3 * np.diag(np.diag(H)) + 1e-12 * np.eye(len(H))  # Levenberg damping
+        delta = -np.linalg.solve(H, g)
+        v = v + delta[:d]
+        omega = delta[d:d + n_rot]
+        rotvec = np.array([0.0, 0.0, omega[0]]) if mode == "upright" else omega
+        R = Rotation.from_rotvec(rotvec).as_matrix() @ R
+        t = t + delta[d + n_rot:d + n_rot + 3]
+        if opt.fit_scale:
+            log_s += delta[-1]
+    return best
+
+
+def _yaw_matrices(yaws: np.ndarray) -> np.ndarray:
+    """(S,) angles -> (S, 3, 3) rotations about z."""
+    c, s = np.cos(yaws), np.sin(yaws)
+    R = np.zeros((len(yaws), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+def _skew(p: np.ndarray) -> np.ndarray:
+    """(m, 3) -> (m, 3, 3) cross-product matrices [p]x."""
+    z = np.zeros(len(p))
+    return np.stack([np.stack([z, -p[:, 2], p[:, 1]], 1),
+                     np.stack([p[:, 2], z, -p[:, 0]], 1),
+                     np.stack([-p[:, 1], p[:, 0], z], 1)], 1)

@@ -1,0 +1,90 @@
+"""Fitting a shape model to clouds: recovers what it generated, beats the mean shape, is seeded."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from partwarp.geometry import chamfer, make_pose, rotation_angle, transform_points
+from partwarp.objects import get_family
+from partwarp.warp import FitOptions, fit_shape, train_shape_model
+
+
+@pytest.fixture(scope="module")
+def data():
+    rng = np.random.default_rng(0)
+    objects = [get_family("mug").sample("train", rng) for _ in range(8)]
+    model = train_shape_model([o.mesh() for o in objects[:5]], rng, n_points=800, cpd_points=150)
+    return model, objects[5:]
+
+
+def _pose(rng, upright: bool) -> np.ndarray:
+    rot = (Rotation.from_rotvec([0.0, 0.0, rng.uniform(-np.pi, np.pi)]) if upright
+           else Rotation.random(random_state=rng))
+    return make_pose(rot, rng.uniform(-0.3, 0.3, size=3))
+
+
+@pytest.mark.parametrize("mode", ["upright", "any"])
+def test_a_cloud_generated_by_the_model_is_fitted_back(data, mode):
+    model, _ = data
+    rng = np.random.default_rng(1)
+    latent = model.sample_latents(1, rng)[0]
+    pose = _pose(rng, mode == "upright")
+    cloud = transform_points(pose, model.generate_points(latent))
+    fit = fit_shape(model, cloud, mode, rng=0)
+    assert np.linalg.norm(fit.pose[:3, 3] - pose[:3, 3]) < 2e-3
+    assert np.degrees(rotation_angle(fit.pose[:3, :3], pose[:3, :3])) < 2.0
+    assert chamfer(fit.points(model), cloud) < 5e-4
+
+
+def test_on_held_out_shapes_the_latent_beats_the_mean_shape(data):
+    model, objects = data
+    rng = np.random.default_rng(2)
+    frozen = FitOptions(prior_weight=1e6, fit_scale=False)  # latent pinned to the mean
+    for obj in objects:
+        truth = transform_points(_pose(rng, True), obj.sample_points(1500, rng)["cup"])
+        full = fit_shape(model, truth, "upright", rng=0)
+        mean_only = fit_shape(model, truth, "upright", rng=0, options=frozen)
+        assert full.chamfer_m < mean_only.chamfer_m
+
+
+def test_same_seed_same_fit_and_stray_points_are_tolerated(data):
+    model, objects = data
+    rng = np.random.default_rng(3)
+    cloud = objects[0].mesh().sample(800, seed=4)
+    strays = rng.uniform(-0.3, 0.3, size=(20, 3))
+    noisy = np.concatenate([cloud, strays])
+    a, b = (fit_shape(model, noisy, "upright", rng=7) for _ in range(2))
+    np.testing.assert_array_equal(a.latent, b.latent)
+    np.testing.assert_array_equal(a.pose, b.pose)
+    clean = fit_shape(model, cloud, "upright", rng=7)
+    assert np.linalg.norm(a.pose[:3, 3] - clean.pose[:3, 3]) < 3e-3
+
+
+def test_label_groups_restrict_matches(data):
+    model, objects = data
+    cloud = objects[0].mesh().sample(600, seed=5)
+    obs_labels = [(cloud[:, 2] > 0.05).astype(int)]
+    mod_labels = [(model.generate_points()[:, 2] > 0.05).astype(int)]
+    fit = fit_shape(model, cloud, "upright", rng=0, observed_labels=obs_labels,
+                    model_labels=mod_labels)
+    # consistent labels cost little accuracy (the model's 800 points are ~3 mm apart)
+    assert fit.chamfer_m < 1.5 * fit_shape(model, cloud, "upright", rng=0).chamfer_m
+    with pytest.raises(ValueError, match="label 2 has observed but no model points"):
+        fit_shape(model, cloud, "upright", observed_labels=[obs_labels[0] * 2],
+                  model_labels=mod_labels)
+
+
+def test_bad_clouds(data):
+    model, _ = data
+    with pytest.raises(ValueError, match="has 0 points"):
+        fit_shape(model, np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="has 5 points, at least 10"):
+        fit_shape(model, np.zeros((5, 3)))
+    bad = np.ones((50, 3))
+    bad[0, 0] = np.inf
+    with pytest.raises(ValueError, match="NaN or inf"):
+        fit_shape(model, bad)
+    with pytest.raises(ValueError, match=r"\(n, 3\)"):
+        fit_shape(model, np.zeros((50, 2)))
+    with pytest.raises(ValueError, match="mode must be"):
+        fit_shape(model, np.ones((50, 3)), mode="sideways")
