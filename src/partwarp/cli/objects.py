@@ -17,6 +17,10 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     parser = groups.add_parser("objects", help="part-labelled objects: sample, import, show")
     sub = parser.add_subparsers(dest="command", required=True, metavar="ACTION")
 
+    families = sub.add_parser("families", help="list built-in families, their parts and the "
+                              "parameter ranges of each distribution")
+    families.set_defaults(func=_families)
+
     sample = sub.add_parser("sample", help="write built-in procedural objects to a folder")
     sample.add_argument("family", help=f"one of {', '.join(FAMILIES)}")
     sample.add_argument("--n", type=int, default=5, help="number of objects (default 5)")
@@ -50,13 +54,40 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     show.set_defaults(func=_show)
 
 
+def _families(args: argparse.Namespace) -> int:
+    print(families_markdown())
+    return 0
+
+
+def families_markdown() -> str:
+    """A Markdown table per family: parameter, default and the range of every distribution."""
+    import dataclasses
+
+    lines = []
+    for family in FAMILIES.values():
+        dists = list(family.distributions)
+        lines += [f"### {family.name}: parts {', '.join(family.part_names)}", "",
+                  "| parameter | default | " + " | ".join(dists) + " |",
+                  "|---|---|" + "---|" * len(dists)]
+        for f in dataclasses.fields(family.params_type):
+            cells = []
+            for d in dists:
+                r = family.distributions[d].get(f.name)
+                cells.append(f"{r.lo:g} .. {r.hi:g}" if r else "default")
+            lines.append(f"| {f.name} | {f.default:g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def _sample(args: argparse.Namespace) -> int:
     from partwarp.objects.io import save_object
 
     family = get_family(args.family)
     if args.n <= 0:
         raise ValueError(f"--n must be positive, got {args.n}")
-    family.sample_params(args.dist, __import__("numpy").random.default_rng(0))  # checks --dist
+    if args.dist not in family.distributions:
+        raise ValueError(f"unknown distribution {args.dist!r} for {family.name}; choose from "
+                         f"{sorted(family.distributions)}")
     args.out.mkdir(parents=True, exist_ok=True)
     targets = [args.out / f"{family.name}_{i:03d}" for i in range(args.n)]
     taken = [t for t in targets if t.exists() and any(t.iterdir())]

@@ -1,0 +1,233 @@
+"""An object category as a set of part models, and fitting every part of an observed object.
+
+A :class:`CategoryModel` holds one :class:`~partwarp.warp.ShapeModel` per part, the adjacency
+between parts found at training time, the relational labels of every part model's canonical
+points (:mod:`partwarp.relations`) and a whole-object model for comparison. :func:`fit_object`
+fits an observed, segmented cloud in one of three variants, the paper's ablation:
+
+- ``labels``: every part with the label-aware objective over its relations (PSW);
+- ``parts``: every part on its own (no relational labels);
+- ``whole``: one model of the whole object (interaction warping's representation).
+
+Saved as a folder: ``category.json`` (format ``partwarp.category``, version 1, parts, adjacency,
+label rule), ``<part>.npz`` and ``whole.npz`` shape models, ``labels.npz`` (``<part>/<key>``:
+(N,) int8 labels of that model's points, key a partner part or ``height``; ``whole/part``: index
+of the part each whole-model point belongs to).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import trimesh
+
+from partwarp.geometry import nearest_distances
+from partwarp.objects.base import PartObject
+from partwarp.relations import LabelRule, find_adjacency, part_labellings, partners
+from partwarp.warp import Fit, FitOptions, ModelFileError, ShapeModel, fit_shape, train_shape_model
+
+FORMAT_NAME = "partwarp.category"
+FORMAT_VERSION = 1
+WHOLE = "whole"
+Variant = Literal["labels", "parts", "whole"]
+VARIANTS: tuple[Variant, ...] = ("labels", "parts", "whole")
+_DENSE = 5000  # surface samples per part for adjacency and labels at training time
+
+
+@dataclass(frozen=True, eq=False)
+class CategoryModel:
+    """Part models of one category with their relations (build with :func:`train_category`).
+
+    ``labels[part][key]``: (N_part,) int8 labels of the part model's points, key = a partner
+    part (near it or not) or ``"height"``; ``whole_parts``: (N_whole,) index into
+    ``part_names`` of the part each whole-model point came from.
+    """
+
+    category: str
+    part_names: tuple[str, ...]
+    parts: Mapping[str, ShapeModel]
+    adjacency: tuple[tuple[str, str], ...]
+    labels: Mapping[str, Mapping[str, np.ndarray]]
+    whole: ShapeModel
+    whole_parts: np.ndarray
+    rule: LabelRule = field(default_factory=LabelRule)
+
+    def save(self, folder: str | Path, overwrite: bool = False) -> Path:
+        """Write the category folder; refuses to replace existing model files unless asked."""
+        folder = Path(folder)
+        files = [folder / f"{n}.npz" for n in (*self.part_names, WHOLE)]
+        files += [folder / "labels.npz", folder / "category.json"]
+        taken = [str(f) for f in files if f.exists()]
+        if taken and not overwrite:
+            raise FileExistsError(f"{', '.join(taken)} already exist(s); use --force to "
+                                  "overwrite")
+        folder.mkdir(parents=True, exist_ok=True)
+        for name in self.part_names:
+            self.parts[name].save(folder / f"{name}.npz")
+        self.whole.save(folder / f"{WHOLE}.npz")
+        arrays = {f"{p}/{k}": v for p, keyed in self.labels.items() for k, v in keyed.items()}
+        np.savez_compressed(folder / "labels.npz", **arrays, **{f"{WHOLE}/part": self.whole_parts})
+        meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "category": self.category,
+                "parts": list(self.part_names), "adjacency": [list(p) for p in self.adjacency],
+                "label_rule": {"rule": self.rule.rule, "ratio": self.rule.ratio}}
+        (folder / "category.json").write_text(json.dumps(meta, indent=2) + "\n")  # last: complete
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> CategoryModel:
+        """Read a folder written by :meth:`save`; ModelFileError names the file and problem."""
+        folder = Path(folder)
+        meta_path = folder / "category.json"
+        if not meta_path.is_file():
+            raise ModelFileError(f"{folder}: not a category model folder (no category.json)")
+        try:
+            meta = json.loads(meta_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ModelFileError(f"{meta_path}: not valid JSON ({exc})") from exc
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+            raise ModelFileError(f"{meta_path}: not a partwarp category model")
+        if not isinstance(meta.get("version"), int) or meta["version"] > FORMAT_VERSION:
+            raise ModelFileError(f"{meta_path}: format version {meta.get('version')!r} is newer "
+                                 f"than this partwarp reads ({FORMAT_VERSION}); upgrade partwarp")
+        names = tuple(meta["parts"])
+        parts = {n: ShapeModel.load(folder / f"{n}.npz") for n in names}
+        try:
+            with np.load(folder / "labels.npz", allow_pickle=False) as data:
+                stored = {k: data[k] for k in data.files}
+        except (OSError, ValueError) as exc:
+            raise ModelFileError(f"{folder / 'labels.npz'}: unreadable ({exc})") from exc
+        labels: dict[str, dict[str, np.ndarray]] = {n: {} for n in names}
+        for key, value in stored.items():
+            part, label = key.split("/", 1)
+            if part in labels:
+                labels[part][label] = value
+        for part, keyed in labels.items():
+            for key, value in keyed.items():
+                if value.shape != (parts[part].n_points,):
+                    raise ModelFileError(f"{folder}: labels {part}/{key} do not match the model")
+        return cls(meta["category"], names, parts, tuple(tuple(p) for p in meta["adjacency"]),
+                   labels, ShapeModel.load(folder / f"{WHOLE}.npz"), stored[f"{WHOLE}/part"],
+                   LabelRule(**meta["label_rule"]))
+
+
+def train_category(objects: Sequence[PartObject], rng: np.random.Generator,
+                   rule: LabelRule | None = None, **train_options) -> CategoryModel:
+    """Train part models, a whole-object model and the parts' relations from K objects.
+
+    The objects share a category and pose (upright, origin at the base). A pair of parts is
+    adjacent when it is (:func:`partwarp.relations.find_adjacency`) on most training objects.
+    ``rule`` decides "near" (default: the paper's, r = 0.4); ``train_options`` go to
+    :func:`partwarp.warp.train_shape_model`.
+    """
+    rule = rule or LabelRule()
+    if len(objects) < 2:
+        raise ValueError(f"a category model needs at least 2 training objects, got {len(objects)}")
+    names = objects[0].part_names
+    for i, obj in enumerate(objects):
+        if obj.part_names != names:
+            raise ValueError(f"training object {i} has parts {obj.part_names}, object 0 {names}")
+    if WHOLE in names:
+        raise ValueError(f"a part may not be called {WHOLE!r} (reserved for the whole object)")
+    dense = [obj.sample_part_points(_DENSE, rng) for obj in objects]
+    votes: dict[tuple[str, str], int] = {}
+    for clouds in dense:
+        for pair in find_adjacency(clouds):
+            votes[pair] = votes.get(pair, 0) + 1
+    adjacency = tuple(p for p, v in votes.items() if v > len(objects) / 2)
+    meta = {"category": objects[0].category}
+    parts, labels = {}, {}
+    for name in names:
+        model = train_shape_model([o.parts[name].mesh for o in objects], rng,
+                                  metadata={**meta, "part": name}, **train_options)
+        # label the canonical's points against the other parts of the object it came from
+        clouds = {**dense[model.metadata["canonical_index"]], name: model.points}
+        labels[name] = part_labellings(clouds, name, partners(adjacency, name), rule)
+        parts[name] = model
+    whole = train_shape_model([o.mesh() for o in objects], rng,
+                              metadata={**meta, "part": WHOLE}, **train_options)
+    source = dense[whole.metadata["canonical_index"]]
+    whole_parts = np.argmin([nearest_distances(whole.points, source[n]) for n in names], axis=0)
+    return CategoryModel(objects[0].category, names, parts, adjacency, labels, whole,
+                         whole_parts.astype(np.int8), rule)
+
+
+@dataclass(frozen=True)
+class ObjectFit:
+    """Fits of every observed part (or of the whole object, variant ``whole``).
+
+    ``fits``: part name (or ``"whole"``) -> :class:`~partwarp.warp.Fit`; ``missing``: parts
+    the observation did not contain (reported, not fitted).
+    """
+
+    category: str
+    variant: str
+    fits: Mapping[str, Fit]
+    missing: tuple[str, ...]
+    time_s: float
+
+    def part_points(self, model: CategoryModel) -> dict[str, np.ndarray]:
+        """Complete reconstructed points (world frame) per part."""
+        if self.variant == WHOLE:
+            points = self.fits[WHOLE].points(model.whole)
+            return {n: points[model.whole_parts == i] for i, n in enumerate(model.part_names)}
+        return {n: fit.points(model.parts[n]) for n, fit in self.fits.items()}
+
+    def part_meshes(self, model: CategoryModel) -> dict[str, trimesh.Trimesh]:
+        """Warped meshes (world frame) per fitted part, or ``{"whole": mesh}``."""
+        if self.variant == WHOLE:
+            return {WHOLE: self.fits[WHOLE].mesh(model.whole)}
+        return {n: fit.mesh(model.parts[n]) for n, fit in self.fits.items()}
+
+
+def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
+               mode: Literal["upright", "any"] = "upright", variant: Variant = "labels",
+               rng: np.random.Generator | int = 0, options: FitOptions | None = None,
+               min_points: int = 10) -> ObjectFit:
+    """Fit the parts of one observed object, given its segmented cloud (part -> (n, 3)).
+
+    A part whose cloud is absent or has fewer than ``min_points`` points is reported in
+    ``missing``; its relations are left out of its neighbours' objectives. The height label is
+    only used upright (in any pose the world z says nothing about the object's z).
+    """
+    start = time.perf_counter()
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+    unknown = sorted(set(clouds) - set(model.part_names))
+    if unknown:
+        raise ValueError(f"{model.category} has no part(s) {unknown}; its parts are "
+                         f"{list(model.part_names)}")
+    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    observed = {n: np.asarray(c, dtype=np.float64) for n, c in clouds.items()
+                if c is not None and len(c) >= min_points}
+    missing = tuple(n for n in model.part_names if n not in observed)
+    if not observed:
+        raise ValueError(f"the observation holds no part of the {model.category} with at least "
+                         f"{min_points} points")
+    if variant == WHOLE:
+        cloud = np.concatenate([observed[n] for n in model.part_names if n in observed])
+        fits = {WHOLE: fit_shape(model.whole, cloud, mode, rng, options)}
+        return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
+    fits = {}
+    for name in model.part_names:
+        if name not in observed:
+            continue
+        obs_labels = model_labels = None
+        if variant == "labels":
+            present = [n for n in partners(model.adjacency, name) if n in observed]
+            observed_sets = part_labellings(observed, name, present, model.rule,
+                                            with_height=mode == "upright")
+            if observed_sets:
+                obs_labels = list(observed_sets.values())
+                model_labels = [model.labels[name][k] for k in observed_sets]
+        fits[name] = fit_shape(model.parts[name], observed[name], mode, rng, options,
+                               observed_labels=obs_labels, model_labels=model_labels)
+    return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
+
+
+__all__ = ["VARIANTS", "CategoryModel", "ObjectFit", "fit_object", "train_category"]

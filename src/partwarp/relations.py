@@ -1,0 +1,104 @@
+"""Relational descriptors between the parts of one object (paper section III-B, appendix B).
+
+Fitting parts one at a time forgets where they sit on each other: a rotationally symmetric cup
+does not say which side its handle is on. The paper restores that with binary point labels:
+
+- for adjacent parts (m, n), a point of m is *near n* when its nearest-neighbour distance to n
+  is below ``ratio x median`` of those distances (``r = 0.4``);
+- a *height* label splits each part's points at their mean z in the upright frame.
+
+The same rule labels the model's canonical points (against the canonical object's other parts,
+in place) and an observed cloud (against the observed clouds of the other parts), and a fit then
+only matches points that share every label (:func:`partwarp.warp.label_groups`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from partwarp.geometry import check_points, nearest_distances
+
+ADJACENCY_DISTANCE = 0.005
+"""Two parts are adjacent if at least ``ADJACENCY_MIN_POINTS`` surface samples of one lie within
+this many metres of the other (5 mm: parts that are attached, not merely close)."""
+ADJACENCY_MIN_POINTS = 10
+HEIGHT = "height"
+"""Key of the height labelling among a part's labellings (the others are keyed by partner)."""
+
+
+@dataclass(frozen=True)
+class LabelRule:
+    """How "near n" is decided from the nearest-neighbour distances d of m's points to n.
+
+    ``median`` (the paper, default): near iff d < ratio * median(d), ratio 0.4.
+    ``reference`` (the research code): near iff d^2 - min(d^2) < ratio * mean(d^2 - min(d^2)),
+    ratio 0.6 -- our reading of "0.6 x the mean of squared distances minus their minimum".
+    """
+
+    rule: Literal["median", "reference"] = "median"
+    ratio: float = 0.4
+
+    def __post_init__(self) -> None:
+        if self.rule not in ("median", "reference"):
+            raise ValueError(f"label rule must be 'median' or 'reference', got {self.rule!r}")
+        if not self.ratio > 0:
+            raise ValueError(f"label ratio must be positive, got {self.ratio}")
+
+    def near(self, distances: np.ndarray) -> np.ndarray:
+        """(n,) distances -> (n,) int8 labels, 1 = near."""
+        if self.rule == "median":
+            return (distances < self.ratio * np.median(distances)).astype(np.int8)
+        sq = distances**2 - (distances**2).min()
+        return (sq < self.ratio * sq.mean()).astype(np.int8)
+
+
+def near_labels(points: np.ndarray, partner: np.ndarray, rule: LabelRule = LabelRule()
+                ) -> np.ndarray:
+    """(n,) int8: 1 where a point of ``points`` (n, 3) is near the ``partner`` cloud (k, 3)."""
+    points = check_points(points, "part points")
+    partner = check_points(partner, "partner points")
+    return rule.near(nearest_distances(points, partner))
+
+
+def height_labels(points: np.ndarray) -> np.ndarray:
+    """(n,) int8: 1 where a point lies below the mean height of ``points`` (upright frame)."""
+    points = check_points(points, "part points")
+    return (points[:, 2] < points[:, 2].mean()).astype(np.int8)
+
+
+def find_adjacency(parts: Mapping[str, np.ndarray], distance: float = ADJACENCY_DISTANCE,
+                   min_points: int = ADJACENCY_MIN_POINTS) -> tuple[tuple[str, str], ...]:
+    """Adjacent pairs (m, n), m before n in ``parts`` order, from surface samples per part."""
+    names = list(parts)
+    pairs = []
+    for i, m in enumerate(names):
+        for n in names[i + 1:]:
+            close = max((nearest_distances(parts[m], parts[n]) < distance).sum(),
+                        (nearest_distances(parts[n], parts[m]) < distance).sum())
+            if close >= min_points:
+                pairs.append((m, n))
+    return tuple(pairs)
+
+
+def partners(adjacency: Sequence[tuple[str, str]], part: str) -> list[str]:
+    """The parts adjacent to ``part``."""
+    return [n if m == part else m for m, n in adjacency if part in (m, n)]
+
+
+def part_labellings(clouds: Mapping[str, np.ndarray], part: str, neighbours: Sequence[str],
+                    rule: LabelRule = LabelRule(), with_height: bool = True
+                    ) -> dict[str, np.ndarray]:
+    """Labellings of ``clouds[part]``: one per neighbour (keyed by its name) plus the height.
+
+    Empty when ``neighbours`` is: a part without relations is fitted exactly as on its own.
+    """
+    if not neighbours:
+        return {}
+    labels = {n: near_labels(clouds[part], clouds[n], rule) for n in neighbours}
+    if with_height:
+        labels[HEIGHT] = height_labels(clouds[part])
+    return labels
