@@ -18,7 +18,8 @@ def models_dir(tmp_path_factory):
 
 
 def test_train_writes_one_model_per_part_and_whole(models_dir, capsys):
-    assert sorted(p.name for p in models_dir.iterdir()) == ["cup.npz", "handle.npz", "whole.npz"]
+    assert sorted(p.name for p in models_dir.iterdir()) == [
+        "category.json", "cup.npz", "handle.npz", "labels.npz", "whole.npz"]
     assert main(["models", "train", "mug", "--n", "2", "--out", str(models_dir)]) == 2
     assert "use --force" in capsys.readouterr().err
 

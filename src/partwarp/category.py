@@ -17,6 +17,7 @@ of the part each whole-model point belongs to).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Mapping, Sequence
@@ -26,10 +27,17 @@ from typing import Literal
 
 import numpy as np
 import trimesh
+from tqdm import tqdm
 
 from partwarp.geometry import nearest_distances
 from partwarp.objects.base import PartObject
-from partwarp.relations import LabelRule, find_adjacency, part_labellings, partners
+from partwarp.relations import (
+    LabelRule,
+    find_adjacency,
+    part_labellings,
+    part_thresholds,
+    partners,
+)
 from partwarp.warp import Fit, FitOptions, ModelFileError, ShapeModel, fit_shape, train_shape_model
 
 FORMAT_NAME = "partwarp.category"
@@ -45,7 +53,9 @@ class CategoryModel:
     """Part models of one category with their relations (build with :func:`train_category`).
 
     ``labels[part][key]``: (N_part,) int8 labels of the part model's points, key = a partner
-    part (near it or not) or ``"height"``; ``whole_parts``: (N_whole,) index into
+    part (near it or not) or ``"height"``; ``thresholds[part][key]``: the calibrated near
+    distance / height above the base (metres, :func:`partwarp.relations.part_thresholds`)
+    that label observations when ``rule.calibrated``; ``whole_parts``: (N_whole,) index into
     ``part_names`` of the part each whole-model point came from.
     """
 
@@ -56,6 +66,7 @@ class CategoryModel:
     labels: Mapping[str, Mapping[str, np.ndarray]]
     whole: ShapeModel
     whole_parts: np.ndarray
+    thresholds: Mapping[str, Mapping[str, float]]
     rule: LabelRule = field(default_factory=LabelRule)
 
     def save(self, folder: str | Path, overwrite: bool = False) -> Path:
@@ -75,7 +86,7 @@ class CategoryModel:
         np.savez_compressed(folder / "labels.npz", **arrays, **{f"{WHOLE}/part": self.whole_parts})
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "category": self.category,
                 "parts": list(self.part_names), "adjacency": [list(p) for p in self.adjacency],
-                "label_rule": {"rule": self.rule.rule, "ratio": self.rule.ratio}}
+                "label_rule": dataclasses.asdict(self.rule), "thresholds": self.thresholds}
         (folder / "category.json").write_text(json.dumps(meta, indent=2) + "\n")  # last: complete
         return folder
 
@@ -113,16 +124,18 @@ class CategoryModel:
                     raise ModelFileError(f"{folder}: labels {part}/{key} do not match the model")
         return cls(meta["category"], names, parts, tuple(tuple(p) for p in meta["adjacency"]),
                    labels, ShapeModel.load(folder / f"{WHOLE}.npz"), stored[f"{WHOLE}/part"],
-                   LabelRule(**meta["label_rule"]))
+                   meta["thresholds"], LabelRule(**meta["label_rule"]))
 
 
 def train_category(objects: Sequence[PartObject], rng: np.random.Generator,
-                   rule: LabelRule | None = None, **train_options) -> CategoryModel:
+                   rule: LabelRule | None = None, progress: bool = False,
+                   metadata: Mapping | None = None, **train_options) -> CategoryModel:
     """Train part models, a whole-object model and the parts' relations from K objects.
 
     The objects share a category and pose (upright, origin at the base). A pair of parts is
     adjacent when it is (:func:`partwarp.relations.find_adjacency`) on most training objects.
-    ``rule`` decides "near" (default: the paper's, r = 0.4); ``train_options`` go to
+    ``rule`` decides "near" (default: the paper's, r = 0.4); ``progress`` shows a progress
+    bar; ``metadata`` is stored in every model file; ``train_options`` go to
     :func:`partwarp.warp.train_shape_model`.
     """
     rule = rule or LabelRule()
@@ -140,21 +153,25 @@ def train_category(objects: Sequence[PartObject], rng: np.random.Generator,
         for pair in find_adjacency(clouds):
             votes[pair] = votes.get(pair, 0) + 1
     adjacency = tuple(p for p, v in votes.items() if v > len(objects) / 2)
-    meta = {"category": objects[0].category}
-    parts, labels = {}, {}
-    for name in names:
-        model = train_shape_model([o.parts[name].mesh for o in objects], rng,
-                                  metadata={**meta, "part": name}, **train_options)
-        # label the canonical's points against the other parts of the object it came from
+    meta = {**(metadata or {}), "category": objects[0].category}
+    models = {}
+    for name in tqdm([*names, WHOLE], desc=f"training {meta['category']} models",
+                     disable=not progress):
+        meshes = [o.mesh() if name == WHOLE else o.parts[name].mesh for o in objects]
+        models[name] = train_shape_model(meshes, rng, metadata={**meta, "part": name},
+                                         **train_options)
+    whole = models.pop(WHOLE)
+    # label each canonical's points against the other parts of the object it came from
+    labels, thresholds = {}, {}
+    for name, model in models.items():
         clouds = {**dense[model.metadata["canonical_index"]], name: model.points}
-        labels[name] = part_labellings(clouds, name, partners(adjacency, name), rule)
-        parts[name] = model
-    whole = train_shape_model([o.mesh() for o in objects], rng,
-                              metadata={**meta, "part": WHOLE}, **train_options)
+        thresholds[name] = part_thresholds(clouds, name, partners(adjacency, name), rule)
+        labels[name] = part_labellings(clouds, name, partners(adjacency, name), rule,
+                                       thresholds=thresholds[name])
     source = dense[whole.metadata["canonical_index"]]
     whole_parts = np.argmin([nearest_distances(whole.points, source[n]) for n in names], axis=0)
-    return CategoryModel(objects[0].category, names, parts, adjacency, labels, whole,
-                         whole_parts.astype(np.int8), rule)
+    return CategoryModel(objects[0].category, names, models, adjacency, labels, whole,
+                         whole_parts.astype(np.int8), thresholds, rule)
 
 
 @dataclass(frozen=True)
@@ -220,8 +237,9 @@ def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
         obs_labels = model_labels = None
         if variant == "labels":
             present = [n for n in partners(model.adjacency, name) if n in observed]
-            observed_sets = part_labellings(observed, name, present, model.rule,
-                                            with_height=mode == "upright")
+            observed_sets = part_labellings(
+                observed, name, present, model.rule, with_height=mode == "upright",
+                thresholds=model.thresholds[name] if model.rule.calibrated else None)
             if observed_sets:
                 obs_labels = list(observed_sets.values())
                 model_labels = [model.labels[name][k] for k in observed_sets]

@@ -10,6 +10,14 @@ does not say which side its handle is on. The paper restores that with binary po
 The same rule labels the model's canonical points (against the canonical object's other parts,
 in place) and an observed cloud (against the observed clouds of the other parts), and a fit then
 only matches points that share every label (:func:`partwarp.warp.label_groups`).
+
+The paper recomputes both thresholds on every cloud (a fraction of the median distance, the
+mean height). On a partial view that shifts them: when only the handle's ends are visible, all
+its points are close to the cup, yet the median rule still calls only the closest ones "near".
+So by default the thresholds are *calibrated*: measured once on the complete canonical (in
+metres, and as a height above the object's base) and applied unchanged to observations, which
+keeps labels on views consistent with labels on the model. ``LabelRule(calibrated=False)`` is
+the paper's per-cloud rule.
 """
 
 from __future__ import annotations
@@ -37,10 +45,12 @@ class LabelRule:
     ``median`` (the paper, default): near iff d < ratio * median(d), ratio 0.4.
     ``reference`` (the research code): near iff d^2 - min(d^2) < ratio * mean(d^2 - min(d^2)),
     ratio 0.6 -- our reading of "0.6 x the mean of squared distances minus their minimum".
+    ``calibrated``: take the thresholds from the training canonical (see the module docstring).
     """
 
     rule: Literal["median", "reference"] = "median"
     ratio: float = 0.4
+    calibrated: bool = True
 
     def __post_init__(self) -> None:
         if self.rule not in ("median", "reference"):
@@ -48,26 +58,30 @@ class LabelRule:
         if not self.ratio > 0:
             raise ValueError(f"label ratio must be positive, got {self.ratio}")
 
-    def near(self, distances: np.ndarray) -> np.ndarray:
-        """(n,) distances -> (n,) int8 labels, 1 = near."""
+    def threshold(self, distances: np.ndarray) -> float:
+        """The "near" distance (metres) for these nearest-neighbour distances (n,)."""
         if self.rule == "median":
-            return (distances < self.ratio * np.median(distances)).astype(np.int8)
-        sq = distances**2 - (distances**2).min()
-        return (sq < self.ratio * sq.mean()).astype(np.int8)
+            return float(self.ratio * np.median(distances))
+        sq = distances**2
+        return float(np.sqrt(sq.min() + self.ratio * (sq - sq.min()).mean()))
 
 
-def near_labels(points: np.ndarray, partner: np.ndarray, rule: LabelRule = LabelRule()
-                ) -> np.ndarray:
-    """(n,) int8: 1 where a point of ``points`` (n, 3) is near the ``partner`` cloud (k, 3)."""
+def near_labels(points: np.ndarray, partner: np.ndarray, rule: LabelRule = LabelRule(),
+                threshold: float | None = None) -> np.ndarray:
+    """(n,) int8: 1 where a point of ``points`` (n, 3) is near the ``partner`` cloud (k, 3).
+
+    ``threshold`` (metres) overrides the rule's per-cloud threshold.
+    """
     points = check_points(points, "part points")
-    partner = check_points(partner, "partner points")
-    return rule.near(nearest_distances(points, partner))
+    distances = nearest_distances(points, check_points(partner, "partner points"))
+    limit = rule.threshold(distances) if threshold is None else threshold
+    return (distances < limit).astype(np.int8)
 
 
-def height_labels(points: np.ndarray) -> np.ndarray:
-    """(n,) int8: 1 where a point lies below the mean height of ``points`` (upright frame)."""
+def height_labels(points: np.ndarray, split: float | None = None) -> np.ndarray:
+    """(n,) int8: 1 where a point lies below ``split`` (default: the points' mean height)."""
     points = check_points(points, "part points")
-    return (points[:, 2] < points[:, 2].mean()).astype(np.int8)
+    return (points[:, 2] < (points[:, 2].mean() if split is None else split)).astype(np.int8)
 
 
 def find_adjacency(parts: Mapping[str, np.ndarray], distance: float = ADJACENCY_DISTANCE,
@@ -89,16 +103,38 @@ def partners(adjacency: Sequence[tuple[str, str]], part: str) -> list[str]:
     return [n if m == part else m for m, n in adjacency if part in (m, n)]
 
 
-def part_labellings(clouds: Mapping[str, np.ndarray], part: str, neighbours: Sequence[str],
-                    rule: LabelRule = LabelRule(), with_height: bool = True
-                    ) -> dict[str, np.ndarray]:
-    """Labellings of ``clouds[part]``: one per neighbour (keyed by its name) plus the height.
+def part_thresholds(clouds: Mapping[str, np.ndarray], part: str, neighbours: Sequence[str],
+                    rule: LabelRule = LabelRule()) -> dict[str, float]:
+    """Calibrated thresholds of ``part`` measured on complete clouds of an object in its frame.
 
-    Empty when ``neighbours`` is: a part without relations is fitted exactly as on its own.
+    Per neighbour the "near" distance (metres); under ``height`` the part's mean height above
+    the object's base (the lowest point of all clouds).
     """
     if not neighbours:
         return {}
-    labels = {n: near_labels(clouds[part], clouds[n], rule) for n in neighbours}
+    base = min(float(c[:, 2].min()) for c in clouds.values())
+    out = {n: rule.threshold(nearest_distances(clouds[part], clouds[n])) for n in neighbours}
+    out[HEIGHT] = float(clouds[part][:, 2].mean()) - base
+    return out
+
+
+def part_labellings(clouds: Mapping[str, np.ndarray], part: str, neighbours: Sequence[str],
+                    rule: LabelRule = LabelRule(), with_height: bool = True,
+                    thresholds: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    """Labellings of ``clouds[part]``: one per neighbour (keyed by its name) plus the height.
+
+    ``thresholds`` (from :func:`part_thresholds`) fix the near distances and the height above
+    the base (the lowest point of all ``clouds``); without them each cloud sets its own (the
+    paper's rule). Empty when ``neighbours`` is: a part without relations is fitted exactly as
+    on its own.
+    """
+    if not neighbours:
+        return {}
+    limits = thresholds or {}
+    labels = {n: near_labels(clouds[part], clouds[n], rule, limits.get(n)) for n in neighbours}
     if with_height:
-        labels[HEIGHT] = height_labels(clouds[part])
+        split = None
+        if HEIGHT in limits:
+            split = min(float(c[:, 2].min()) for c in clouds.values()) + limits[HEIGHT]
+        labels[HEIGHT] = height_labels(clouds[part], split)
     return labels

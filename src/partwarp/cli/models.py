@@ -8,15 +8,15 @@ from pathlib import Path
 
 import numpy as np
 
-WHOLE = "whole"
-"""File stem of the whole-object model (all parts concatenated)."""
+from partwarp.category import WHOLE
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
     parser = groups.add_parser("models", help="shape models: train from meshes, fit to clouds")
     sub = parser.add_subparsers(dest="command", required=True, metavar="ACTION")
 
-    train = sub.add_parser("train", help="train one model per part plus a whole-object model")
+    train = sub.add_parser("train", help="train a category model: one shape model per part, "
+                           "their relations, and a whole-object model")
     source = train.add_mutually_exclusive_group(required=True)
     source.add_argument("family", nargs="?", help="built-in family to sample training objects from")
     source.add_argument("--examples", type=Path, help="folder of object folders, each holding "
@@ -48,9 +48,8 @@ def _check_free(paths: list[Path], force: bool) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from partwarp.warp import train_shape_model
+    from partwarp.category import train_category
 
-    rng = np.random.default_rng(args.seed)
     if args.examples is not None:
         objects, source = _load_examples(args.examples), str(args.examples)
     else:
@@ -59,23 +58,20 @@ def _train(args: argparse.Namespace) -> int:
         family = get_family(args.family)
         if args.n < 2:
             raise ValueError(f"--n must be at least 2 to learn shape variation, got {args.n}")
-        objects, source = [family.sample("train", rng) for _ in range(args.n)], args.family
-    part_names = objects[0].part_names
-    for i, obj in enumerate(objects):
-        if obj.part_names != part_names:
-            raise ValueError(f"example {i} has parts {obj.part_names}, example 0 {part_names}")
-    if WHOLE in part_names:
-        raise ValueError(f"a part may not be called {WHOLE!r} (reserved for the whole object)")
-    stems = [*part_names, WHOLE] if len(part_names) > 1 else list(part_names)
-    outputs = [args.out / f"{stem}.npz" for stem in stems]
-    _check_free(outputs, args.force)
-    args.out.mkdir(parents=True, exist_ok=True)
-    for stem, path in zip(stems, outputs, strict=True):
-        meshes = [o.mesh() if stem == WHOLE else o.parts[stem].mesh for o in objects]
-        model = train_shape_model(meshes, rng, n_components=args.components, metadata={
-            "category": objects[0].category, "part": stem, "source": source, "seed": args.seed})
-        model.save(path)
-        print(f"{path}: {model.n_components} components from {len(meshes)} examples")
+        objects, source = family.sample_many("train", args.n, args.seed), args.family
+    if (args.out / "category.json").exists() and not args.force:
+        raise FileExistsError(f"{args.out} already holds a category model; use --force to "
+                              "overwrite it")
+    model = train_category(objects, np.random.default_rng(args.seed), progress=True,
+                           n_components=args.components,
+                           metadata={"source": source, "seed": args.seed})
+    model.save(args.out, overwrite=args.force)
+    for name in (*model.part_names, WHOLE):
+        part = model.whole if name == WHOLE else model.parts[name]
+        print(f"{args.out / (name + '.npz')}: {part.n_components} components from "
+              f"{len(objects)} examples")
+    relations = ", ".join("-".join(p) for p in model.adjacency) or "none"
+    print(f"{args.out}: {model.category} category model, relations: {relations}")
     return 0
 
 

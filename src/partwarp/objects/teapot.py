@@ -4,19 +4,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from partwarp.geometry import frame_from_axis
-from partwarp.objects.base import Family, PartObject, Uniform, params_record
-from partwarp.objects.vessel import Body, build_back_handle, build_lid, build_spout
+from partwarp.objects.base import Family, PartObject, Uniform
+from partwarp.objects.vessel import build_vessel
 
 
 @dataclass(frozen=True)
 class TeapotParams:
     """Teapot geometry; lengths in metres, angles in degrees, heights as fractions of the body.
 
-    body_*: see :class:`partwarp.objects.vessel.Body`. spout_height: where the spout leaves the
-    body; spout_angle: its elevation there; spout_curve: how far it bends upward; spout_length:
-    exposed length. handle_top / handle_bottom: attachment heights; handle_reach, _thickness,
-    _squareness: as for mugs. lid_radius: fraction of the body's top; lid_height: disc height.
+    body_*: see :class:`partwarp.objects.vessel.Body` (body_bottom, body_top: radii of the
+    flat bottom and top as fractions of body_radius; body_bulge: height of the widest point).
+    spout_height: where the spout leaves the body; spout_angle: its elevation there;
+    spout_curve: how far it bends upward; spout_length: exposed length; spout_base_radius,
+    spout_tip_radius: the taper. handle_top / handle_bottom: attachment heights; handle_reach,
+    _thickness, _squareness: as for mugs. lid_radius: fraction of the body's top; lid_height:
+    disc height.
     """
 
     body_radius: float = 0.075
@@ -39,31 +41,11 @@ class TeapotParams:
     lid_radius: float = 0.85
     lid_height: float = 0.008
 
-    def body(self) -> Body:
-        return Body(self.body_radius, self.body_height, self.body_roundness, self.body_bottom,
-                    self.body_top, self.body_bulge)
-
-
 
 def build_teapot(params: TeapotParams) -> PartObject:
     """Build a teapot; raises ValueError naming the impossible parameter."""
-    p = params
-    body = p.body()
-    body.validate()
-    if not 0.05 <= p.handle_bottom < p.handle_top <= 0.95:
-        raise ValueError(f"handle attachments must satisfy 0.05 <= bottom < top <= 0.95, got "
-                         f"{p.handle_bottom}, {p.handle_top}")
-    spout, spout_frames = build_spout(body, p.spout_height, p.spout_angle, p.spout_curve,
-                                      p.spout_length, p.spout_base_radius, p.spout_tip_radius)
-    handle, handle_frames, handle_sizes = build_back_handle(
-        body, p.handle_top, p.handle_bottom, p.handle_reach, p.handle_thickness,
-        p.handle_squareness)
-    lid, lid_frames = build_lid(body, p.lid_radius, p.lid_height)
-    parts = {"body": body.build(), "spout": spout, "handle": handle, "lid": lid}
-    frames = {**spout_frames, **handle_frames, **lid_frames,
-              "top": frame_from_axis([0.0, 0.0, p.body_height], [0.0, 0.0, 1.0])}
-    sizes = {"body_radius": p.body_radius, "body_height": p.body_height, **handle_sizes}
-    return PartObject("teapot", parts, params_record(p), frames, sizes)
+    return build_vessel("teapot", params, params.spout_curve,
+                        lid=(params.lid_radius, params.lid_height))
 
 
 TEAPOT = Family(

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from partwarp.geometry import frame_from_axis
-from partwarp.objects.base import Part, require_positive
+from partwarp.objects.base import Part, PartObject, params_record, require_positive
 from partwarp.objects.primitives import (
     convex_hull,
     frustum_piece,
@@ -37,6 +37,12 @@ class Body:
     bottom: float
     top: float
     bulge: float
+
+    @classmethod
+    def of(cls, params) -> Body:
+        """The body described by a vessel's ``body_*`` parameters."""
+        return cls(params.body_radius, params.body_height, params.body_roundness,
+                   params.body_bottom, params.body_top, params.body_bulge)
 
     def validate(self) -> None:
         require_positive(body_radius=self.radius, body_height=self.height)
@@ -140,3 +146,30 @@ def build_lid(body: Body, radius: float, height: float) -> tuple[Part, dict]:
     frames = {"lid_knob": frame_from_axis([0.0, 0.0, H + height + hk], [0.0, 0.0, 1.0])}
     return Part("lid", mesh, pieces), frames
 
+
+
+def build_vessel(category: str, params, spout_curve: float,
+                 lid: tuple[float, float] | None = None) -> PartObject:
+    """A vessel from its ``body_*``, ``spout_*`` and ``handle_*`` parameters (see TeapotParams).
+
+    ``lid``: (radius fraction, height) of a lid on the top, or None for no lid.
+    """
+    p = params
+    body = Body.of(p)
+    body.validate()
+    if not 0.05 <= p.handle_bottom < p.handle_top <= 0.95:
+        raise ValueError(f"handle attachments must satisfy 0.05 <= bottom < top <= 0.95, got "
+                         f"{p.handle_bottom}, {p.handle_top}")
+    spout, frames = build_spout(body, p.spout_height, p.spout_angle, spout_curve,
+                                p.spout_length, p.spout_base_radius, p.spout_tip_radius)
+    handle, handle_frames, handle_sizes = build_back_handle(
+        body, p.handle_top, p.handle_bottom, p.handle_reach, p.handle_thickness,
+        p.handle_squareness)
+    parts = {"body": body.build(), "spout": spout, "handle": handle}
+    frames.update(handle_frames)
+    if lid is not None:
+        parts["lid"], lid_frames = build_lid(body, *lid)
+        frames.update(lid_frames)
+    frames["top"] = frame_from_axis([0.0, 0.0, p.body_height], [0.0, 0.0, 1.0])
+    sizes = {"body_radius": p.body_radius, "body_height": p.body_height, **handle_sizes}
+    return PartObject(category, parts, params_record(p), frames, sizes)

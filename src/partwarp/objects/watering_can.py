@@ -8,9 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from partwarp.geometry import frame_from_axis
-from partwarp.objects.base import Family, PartObject, Uniform, params_record
-from partwarp.objects.vessel import Body, build_back_handle, build_spout
+from partwarp.objects.base import Family, PartObject, Uniform
+from partwarp.objects.vessel import build_vessel
 
 
 @dataclass(frozen=True)
@@ -34,30 +33,10 @@ class WateringCanParams:
     handle_thickness: float = 0.014
     handle_squareness: float = 3.0
 
-    def body(self) -> Body:
-        return Body(self.body_radius, self.body_height, self.body_roundness, self.body_bottom,
-                    self.body_top, self.body_bulge)
-
-
 
 def build_watering_can(params: WateringCanParams) -> PartObject:
-    """Build a watering can; raises ValueError naming the impossible parameter."""
-    p = params
-    body = p.body()
-    body.validate()
-    if not 0.05 <= p.handle_bottom < p.handle_top <= 0.95:
-        raise ValueError(f"handle attachments must satisfy 0.05 <= bottom < top <= 0.95, got "
-                         f"{p.handle_bottom}, {p.handle_top}")
-    spout, spout_frames = build_spout(body, p.spout_height, p.spout_angle, 0.0, p.spout_length,
-                                      p.spout_base_radius, p.spout_tip_radius)
-    handle, handle_frames, handle_sizes = build_back_handle(
-        body, p.handle_top, p.handle_bottom, p.handle_reach, p.handle_thickness,
-        p.handle_squareness)
-    parts = {"body": body.build(), "spout": spout, "handle": handle}
-    frames = {**spout_frames, **handle_frames,
-              "top": frame_from_axis([0.0, 0.0, p.body_height], [0.0, 0.0, 1.0])}
-    sizes = {"body_radius": p.body_radius, "body_height": p.body_height, **handle_sizes}
-    return PartObject("watering_can", parts, params_record(p), frames, sizes)
+    """Build a watering can (a straight spout, no lid); raises ValueError naming the problem."""
+    return build_vessel("watering_can", params, spout_curve=0.0)
 
 
 WATERING_CAN = Family(
