@@ -53,6 +53,12 @@ def make_pose(rotation: np.ndarray | Rotation | None = None, translation=None) -
     return T
 
 
+def yaw_matrix(angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` radians about +z."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def transform_points(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a (4, 4) pose to (n, 3) points."""
     return points @ pose[:3, :3].T + pose[:3, 3]

@@ -1,0 +1,177 @@
+"""``partwarp skill``: make a scripted demonstration, learn a skill from one, transfer it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+TASKS = {"mug-on-rack": ("mug", "rack"), "bowl-on-mug": ("bowl", "mug")}
+
+
+def add_parser(groups: argparse._SubParsersAction) -> None:
+    parser = groups.add_parser("skill", help="one-shot skills: demonstrate, learn, transfer")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="ACTION")
+
+    demo = sub.add_parser("demo", help="write a scripted demonstration on built-in objects")
+    demo.add_argument("--task", choices=sorted(TASKS), default="mug-on-rack")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--out", type=Path, required=True, help="demonstration .npz")
+    demo.add_argument("--force", action="store_true", help="overwrite an existing file")
+    demo.set_defaults(func=_demo)
+
+    learn = sub.add_parser("learn", help="learn a skill from one demonstration")
+    learn.add_argument("--demo", type=Path, required=True,
+                       help="a partwarp demonstration .npz, or an R-NDF demonstration .npz")
+    learn.add_argument("--models", type=Path, required=True,
+                       help="folder with one category model per category, as written by "
+                       "'partwarp models train CATEGORY --out DIR/CATEGORY'")
+    learn.add_argument("--method", default="psw", help="psw (default), iw, psw-all-pairs, "
+                       "psw-no-labels")
+    learn.add_argument("--child-category", help="child category of an R-NDF file (e.g. mug)")
+    learn.add_argument("--parent-category", help="parent category of an R-NDF file (e.g. rack)")
+    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--out", type=Path, required=True, help="skill .npz")
+    learn.add_argument("--force", action="store_true", help="overwrite an existing file")
+    learn.set_defaults(func=_learn)
+
+    move = sub.add_parser("transfer", help="place a new child relative to a new parent")
+    move.add_argument("skill", type=Path, help="a skill .npz written by 'partwarp skill learn'")
+    move.add_argument("--child", nargs="+", required=True, metavar="CLOUD",
+                      help="the child's segmented cloud: PART=FILE per part (.npy, .ply, .pcd), "
+                      "or one .npz holding one (n, 3) array per part")
+    move.add_argument("--parent", nargs="+", required=True, metavar="CLOUD",
+                      help="the parent's segmented cloud, as --child")
+    move.add_argument("--models", type=Path, help="category models folder (default: the one "
+                      "the skill was learned with)")
+    move.add_argument("--seed", type=int, default=0)
+    move.add_argument("--out", type=Path, required=True, help="placement JSON")
+    move.add_argument("--force", action="store_true", help="overwrite an existing file")
+    move.set_defaults(func=_transfer)
+
+
+def _refuse_existing(path: Path, force: bool) -> None:
+    if path.exists() and not force:
+        raise FileExistsError(f"{path} exists; pass --force to overwrite it")
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from partwarp.geometry import make_pose, yaw_matrix
+    from partwarp.objects import get_family
+    from partwarp.skill import bowl_on_mug, hang_mug
+
+    _refuse_existing(args.out, args.force)
+    child_category, parent_category = TASKS[args.task]
+    rng = np.random.default_rng(args.seed)
+    child = get_family(child_category).sample("train", rng)
+    parent = get_family(parent_category).sample("train", rng)
+    child_start = make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
+                            [rng.uniform(0.4, 0.5), rng.uniform(-0.3, -0.2), 0.0])
+    parent_pose = make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
+                            [rng.uniform(0.4, 0.5), rng.uniform(0.075, 0.2), 0.0])
+    expert = hang_mug if args.task == "mug-on-rack" else bowl_on_mug
+    demo = expert(child, parent, child_start, parent_pose, rng)
+    demo.save(args.out)
+    print(f"wrote {args.out}: {args.task} demonstration on train objects (seed {args.seed})")
+    return 0
+
+
+def _load_demo(args: argparse.Namespace):
+    from partwarp.skill import Demonstration, load_rndf
+
+    if not args.demo.is_file():
+        raise FileNotFoundError(f"{args.demo} does not exist")
+    with np.load(args.demo, allow_pickle=False) as data:
+        rndf = "multi_obj_start_pcd" in data.files
+    if not rndf:
+        return Demonstration.load(args.demo)
+    if not (args.child_category and args.parent_category):
+        raise ValueError(f"{args.demo} is an R-NDF demonstration: give --child-category and "
+                         "--parent-category (e.g. mug and rack)")
+    return load_rndf(args.demo, args.child_category, args.parent_category)
+
+
+def _load_model(folder: Path, category: str):
+    from partwarp.category import CategoryModel
+
+    path = folder / category
+    if not (path / "category.json").is_file():
+        raise FileNotFoundError(f"no {category} model in {folder}: train one with 'partwarp "
+                                f"models train {category} --out {path}'")
+    return CategoryModel.load(path)
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from partwarp.skill import learn_skill
+
+    _refuse_existing(args.out, args.force)
+    demo = _load_demo(args)
+    child = _load_model(args.models, demo.child_category)
+    parent = _load_model(args.models, demo.parent_category)
+    skill = learn_skill(demo, child, parent, method=args.method, rng=args.seed)
+    skill = _with_info(skill, {"models": str(args.models.resolve()), "demo": str(args.demo)})
+    skill.save(args.out)
+    relations = ", ".join(f"{c}-{p}" for c, p in skill.relations)
+    print(f"wrote {args.out}: {skill.method.name} skill for {demo.child_category} on "
+          f"{demo.parent_category}, relations: {relations}")
+    return 0
+
+
+def _with_info(skill, info: dict):
+    import dataclasses
+
+    return dataclasses.replace(skill, info={**skill.info, **info})
+
+
+def _read_clouds(items: list[str], side: str) -> dict[str, np.ndarray]:
+    from partwarp.clouds import load_cloud
+    from partwarp.geometry import check_points
+
+    if len(items) == 1 and items[0].endswith(".npz") and "=" not in items[0]:
+        path = Path(items[0])
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} does not exist")
+        with np.load(path, allow_pickle=False) as data:
+            return {k: check_points(data[k], f"{side} part {k!r} in {path}") for k in data.files}
+    clouds = {}
+    for item in items:
+        part, sep, file = item.partition("=")
+        if not sep or not part or not file:
+            raise ValueError(f"--{side} takes PART=FILE per part or one .npz, got {item!r}")
+        clouds[part] = load_cloud(file)
+    return clouds
+
+
+def _transfer(args: argparse.Namespace) -> int:
+    from partwarp.skill import Skill, transfer
+    from partwarp.skill.demonstration import read_npz_with_meta
+    from partwarp.skill.transfer import FORMAT_NAME, FORMAT_VERSION, SkillFileError
+
+    _refuse_existing(args.out, args.force)
+    meta, _ = read_npz_with_meta(args.skill, FORMAT_NAME, FORMAT_VERSION, SkillFileError)
+    folder = args.models or Path(meta.get("info", {}).get("models", ""))
+    if not str(folder):
+        raise ValueError(f"{args.skill} does not say where its models are: pass --models")
+    skill = Skill.load(args.skill, _load_model(folder, meta["child_category"]),
+                       _load_model(folder, meta["parent_category"]))
+    result = transfer(skill, _read_clouds(args.child, "child"),
+                      _read_clouds(args.parent, "parent"), rng=args.seed)
+    record = {"skill": str(args.skill), "placement": result.placement.tolist(),
+              "pre_placement": result.pre_placement.tolist(),
+              "relations": [list(p) for p in result.relations],
+              "missing": {"child": list(result.child_fit.missing),
+                          "parent": list(result.parent_fit.missing)},
+              "confidence": result.confidence, "residual_m": result.residual_m,
+              "fit_costs": dict(result.fit_costs), "timings_s": dict(result.timings)}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(record, indent=2) + "\n")
+    unused = [f"{c}-{p}" for c, p in skill.relations if (c, p) not in result.relations]
+    if unused:
+        print(f"warning: relations {', '.join(unused)} unused: the clouds lack their parts")
+    with np.printoptions(precision=4, suppress=True):
+        print(f"placement (child start -> placed):\n{result.placement}")
+    print(f"confidence {result.confidence:.2f}, {result.timings['total_s']:.2f} s; "
+          f"wrote {args.out}")
+    return 0

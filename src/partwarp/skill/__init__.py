@@ -1,0 +1,20 @@
+"""One-shot skill transfer: demonstrations, interaction points, relation selection, final pose."""
+
+from partwarp.skill.demonstration import Demonstration, DemonstrationFileError, load_rndf
+from partwarp.skill.expert import bowl_on_mug, hang_mug
+from partwarp.skill.interaction import DELTA_M, K_ANCHORS, MAX_POINTS, InteractionPoints
+from partwarp.skill.placement import CONFIDENCE_SCALE_M, pose_distance
+from partwarp.skill.transfer import (
+    METHODS,
+    Method,
+    Skill,
+    SkillFileError,
+    Transfer,
+    learn_skill,
+    transfer,
+)
+
+__all__ = ["CONFIDENCE_SCALE_M", "DELTA_M", "K_ANCHORS", "MAX_POINTS", "METHODS",
+           "Demonstration", "DemonstrationFileError", "InteractionPoints", "Method", "Skill",
+           "SkillFileError", "Transfer", "bowl_on_mug", "hang_mug", "learn_skill",
+           "load_rndf", "pose_distance", "transfer"]

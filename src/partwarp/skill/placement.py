@@ -1,0 +1,89 @@
+"""The final pose: one rigid motion of the observed child that fits its relocated parts (PSW III-C).
+
+Every chosen relation moves the reconstruction of its child part by that relation's relative
+pose; the moved copies are the target. One rigid transform (no scale) of the child's observed
+start cloud is then fitted to the target by trimmed ICP whose correspondences respect part
+identity: an observed point of part ``a`` is only matched to target points of part ``a``.
+Parts in no chosen relation are ignored. The trimmed mean residual measures agreement between
+the relations (and the fits); it gives the transfer's confidence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from partwarp.geometry import kabsch, rotation_angle, transform_points
+
+ICP_ITERATIONS = 30
+ICP_TRIM = 0.1  # share of the worst matches left out of each update (partial overlap, outliers)
+ICP_POINTS = 300  # observed points per part used by the fit
+CONFIDENCE_SCALE_M = 0.005  # residual at which confidence falls to 1/e
+
+
+@dataclass(frozen=True)
+class Placement:
+    """``transform`` (4, 4): child start -> placed; ``residual_m``: trimmed mean distance of the
+    moved observed points to the target; ``confidence`` = exp(-residual / 5 mm) in (0, 1]."""
+
+    transform: np.ndarray
+    residual_m: float
+    confidence: float
+
+
+def pose_distance(T_a: np.ndarray, T_b: np.ndarray) -> float:
+    """Translation distance (m) plus rotation angle (rad) between two (4, 4) poses."""
+    return float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]) + rotation_angle(T_a[:3, :3],
+                                                                          T_b[:3, :3]))
+
+
+def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.ndarray],
+                  starts: Sequence[np.ndarray], rng: np.random.Generator) -> Placement:
+    """Fit one rigid transform taking ``observed[a]`` (n_a, 3) onto ``targets[a]`` (m_a, 3).
+
+    Only parts present in both are used; ``starts``: (4, 4) initial guesses (the relations'
+    own poses), the one ending with the lowest residual wins.
+    """
+    names = [n for n in targets if n in observed]
+    if not names:
+        raise ValueError("no observed child part is in a chosen relation")
+    clouds = [_subsample(np.asarray(observed[n]), ICP_POINTS, rng) for n in names]
+    trees = [cKDTree(targets[n]) for n in names]
+    target_points = [np.asarray(targets[n]) for n in names]
+    best = min((_icp(clouds, trees, target_points, T) for T in starts), key=lambda r: r[1])
+    return Placement(best[0], best[1], float(np.exp(-best[1] / CONFIDENCE_SCALE_M)))
+
+
+def _icp(clouds: list[np.ndarray], trees: list[cKDTree], targets: list[np.ndarray],
+         T: np.ndarray) -> tuple[np.ndarray, float]:
+    residual = np.inf
+    for _ in range(ICP_ITERATIONS):
+        sources, matches, dists = [], [], []
+        for cloud, tree, target in zip(clouds, trees, targets, strict=True):
+            moved = transform_points(T, cloud)
+            d, idx = tree.query(moved, k=1)
+            sources.append(cloud)
+            matches.append(target[idx])
+            dists.append(d)
+        d = np.concatenate(dists)
+        keep = d <= np.quantile(d, 1.0 - ICP_TRIM)
+        new_residual = float(d[keep].mean())
+        T = kabsch(np.concatenate(sources)[keep], np.concatenate(matches)[keep])
+        if residual - new_residual < 1e-7:
+            break
+        residual = new_residual
+    return T, min(residual, new_residual)
+
+
+def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    return points if len(points) <= n else points[rng.choice(len(points), n, replace=False)]
+
+
+def backed_off(placement: np.ndarray, approach: np.ndarray, distance: float) -> np.ndarray:
+    """(4, 4) pre-placement: the placement moved ``distance`` m against ``approach`` (3,)."""
+    pre = placement.copy()
+    pre[:3, 3] -= distance * np.asarray(approach)
+    return pre

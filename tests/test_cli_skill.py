@@ -1,0 +1,73 @@
+"""``partwarp skill demo | learn | transfer`` as a robot user with saved clouds runs them."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from partwarp.category import train_category
+from partwarp.cli import main
+from partwarp.clouds import save_cloud
+from partwarp.geometry import make_pose
+from partwarp.objects import get_family
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    root = tmp_path_factory.mktemp("skill_cli")
+    rng = np.random.default_rng(0)
+    for category in ("mug", "rack"):
+        objects = get_family(category).sample_many("train", 4, seed=0)
+        train_category(objects, rng, n_points=800, cpd_points=150).save(root / "models" /
+                                                                        category)
+    assert main(["skill", "demo", "--task", "mug-on-rack", "--out", str(root / "demo.npz")]) == 0
+    assert main(["skill", "learn", "--demo", str(root / "demo.npz"), "--models",
+                 str(root / "models"), "--out", str(root / "skill.npz")]) == 0
+    return root
+
+
+def test_learn_then_transfer_from_saved_clouds(workspace, capsys):
+    rng = np.random.default_rng(3)
+    mug = get_family("mug").sample("train", rng).transformed(make_pose(translation=[0.4, -0.3, 0]))
+    rack = get_family("rack").sample("train", rng).transformed(make_pose(translation=[0.4, 0.1, 0]))
+    for name, cloud in mug.sample_points(1200, rng).items():
+        save_cloud(workspace / f"mug_{name}.ply", cloud)
+    np.savez(workspace / "rack.npz", **rack.sample_points(1200, rng))
+    out = workspace / "placement.json"
+    argv = ["skill", "transfer", str(workspace / "skill.npz"), "--child",
+            f"cup={workspace / 'mug_cup.ply'}", f"handle={workspace / 'mug_handle.ply'}",
+            "--parent", str(workspace / "rack.npz"), "--out", str(out)]
+    assert main(argv) == 0
+    record = json.loads(out.read_text())
+    T = np.array(record["placement"])
+    assert T.shape == (4, 4) and np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
+    assert ["handle", "branch"] in record["relations"] and 0 < record["confidence"] <= 1
+    # the placed handle opening sits on the peg: the skill did its job
+    opening = T @ mug.frames["handle_opening"][:, 3]
+    base, tip = rack.frames["peg_base"][:3, 3], rack.frames["peg_tip"][:3, 3]
+    axis = (tip - base) / np.linalg.norm(tip - base)
+    offset = opening[:3] - base
+    assert np.linalg.norm(offset - (offset @ axis) * axis) < 0.02
+    assert "placement" in capsys.readouterr().out
+    assert main(argv) == 2  # the placement file exists: not overwritten without --force
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["skill", "learn", "--demo", "none.npz", "--models", "m", "--out", "s.npz"],
+     "does not exist"),
+    (["skill", "transfer", "SKILL", "--child", "cup", "--parent", "PARENT", "--out", "p.json"],
+     "PART=FILE"),
+])
+def test_bad_arguments_are_named(workspace, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(workspace)
+    argv = [a.replace("SKILL", "skill.npz").replace("PARENT", "rack.npz") for a in argv]
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_learning_needs_the_models_of_both_categories(workspace, tmp_path, capsys):
+    assert main(["skill", "learn", "--demo", str(workspace / "demo.npz"), "--models",
+                 str(tmp_path), "--out", str(tmp_path / "s.npz")]) == 2
+    assert "no mug model" in capsys.readouterr().err
