@@ -6,7 +6,8 @@ For each family and model (every part, plus the whole object when there are seve
 train on 5 ``train`` objects, then fit ``--n-test`` unseen objects from each of the ``train`` and
 ``wide`` distributions, each placed in a random upright pose and, separately, a random pose, and
 seen (a) as a single-view partial cloud from the virtual depth camera (1 mm depth noise) and
-(b) as a complete noise-free cloud (2000 uniform surface samples).
+(b) as a complete noise-free cloud (2000 uniform surface samples). Partial views are fitted with
+the camera position as ``FitOptions.viewpoint`` (the free-space term); complete clouds without.
 
 Errors, per fit:
 - ``chamfer``: two-sided surface Chamfer (mm) between the fitted warped mesh and the true mesh
@@ -43,7 +44,7 @@ from threadpoolctl import threadpool_limits
 from partwarp.geometry import make_pose, rotation_angle
 from partwarp.objects import PartObject, get_family
 from partwarp.observe import observe, orbit_camera
-from partwarp.warp import ShapeModel, fit_shape, train_shape_model
+from partwarp.warp import FitOptions, ShapeModel, fit_shape, train_shape_model
 from partwarp.warp.evaluate import surface_chamfer
 
 FAMILIES = ("mug", "rack", "bowl")
@@ -79,12 +80,13 @@ def _principal_axis(mesh: trimesh.Trimesh) -> np.ndarray:
 
 def _axis_error_deg(case: str, fit_pose: np.ndarray, pose: np.ndarray,
                     recon: trimesh.Trimesh, truth: trimesh.Trimesh) -> float:
-    """Angle (deg, sign-free) between fitted and true symmetry axis of a symmetric part."""
+    """Angle (deg) between fitted and true symmetry axis of a symmetric part: signed for z (an
+    upside-down cup is wrong), sign-free for the peg axis of a branch (a line, no direction)."""
     if case in SYMMETRIC_ABOUT_Z:
-        a, b = fit_pose[:3, 2], pose[:3, 2]
+        cos = fit_pose[:3, 2] @ pose[:3, 2]
     else:
-        a, b = _principal_axis(recon), _principal_axis(truth)
-    return float(np.degrees(np.arccos(np.clip(abs(a @ b), 0.0, 1.0))))
+        cos = abs(_principal_axis(recon) @ _principal_axis(truth))
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
 def _random_pose(mode: str, rng: np.random.Generator) -> np.ndarray:
@@ -137,10 +139,12 @@ def _test_object(job: tuple[str, str, int]) -> list[dict]:
                     rows.append({**row, "failed": True})
                     continue
                 fit_seed = int(rng.integers(2**31))
-                fit = fit_shape(model, cloud, mode, rng=fit_seed)
+                # the camera position is known for a partial view (free-space term)
+                options = FitOptions(viewpoint=cam.position if view == "partial" else None)
+                fit = fit_shape(model, cloud, mode, rng=fit_seed, options=options)
                 if index == 0:  # memory of one fit, measured apart from the timed fit
                     tracemalloc.start()
-                    fit_shape(model, cloud, mode, rng=fit_seed)
+                    fit_shape(model, cloud, mode, rng=fit_seed, options=options)
                     row["fit_peak_mb"] = tracemalloc.get_traced_memory()[1] / 2**20
                     tracemalloc.stop()
                 recon = fit.mesh(model)
@@ -155,6 +159,35 @@ def _test_object(job: tuple[str, str, int]) -> list[dict]:
                     row["axis_deg"] = _axis_error_deg(case, fit.pose, pose, recon, truth)
                 rows.append(row)
     return rows
+
+
+def _timing(args: argparse.Namespace) -> list[str]:
+    """Serial fit times (one process): mug parts, partial views of ``train`` objects, each set
+    of fits repeated ``--timing-repeats`` times to show how noisy the machine is."""
+    models, _ = _train("mug", args.seed)
+    lines = ["| model | mode | fits | median per repeat (s) | p90 of all (s) |",
+             "|---|---|---|---|---|"]
+    for case in ("cup", "handle"):
+        for mode in MODES:
+            fits = []
+            for index in range(args.n_timing):
+                rng = np.random.default_rng([args.seed, 0, 0, index])
+                obj = get_family("mug").sample("train", rng)
+                pose = _random_pose(mode, rng)
+                cam = orbit_camera(pose[:3, 3] + [0, 0, 0.05], args.distance,
+                                   rng.uniform(0, 360), 25, width=args.width,
+                                   height=args.width * 3 // 4)
+                moved = obj.transformed(pose)
+                cloud = observe({k: p.mesh for k, p in moved.parts.items()}, cam, rng)[case]
+                if len(cloud) >= 10:
+                    fits.append((cloud, FitOptions(viewpoint=cam.position)))
+            times = np.array([[fit_shape(models[case], c, mode, rng=0, options=o).time_s
+                               for c, o in fits] for _ in range(args.timing_repeats)])
+            lines.append(f"| mug/{case} | {mode} | {len(fits)} | "
+                         + " / ".join(f"{np.median(t):.3f}" for t in times)
+                         + f" | {np.percentile(times, 90):.3f} |")
+            print(lines[-1], flush=True)
+    return lines
 
 
 def _table(rows: list[dict], train_s: dict[str, float]) -> list[str]:
@@ -217,8 +250,21 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--distance", type=float, default=0.5, help="camera distance (m)")
     parser.add_argument("--width", type=int, default=1280, help="image width (px, 4:3)")
+    parser.add_argument("--timing", action="store_true",
+                        help="only time fits serially and append the table to --out")
+    parser.add_argument("--n-timing", type=int, default=20, help="clouds per timing row")
+    parser.add_argument("--timing-repeats", type=int, default=3)
     args = parser.parse_args()
     load_at_start = os.getloadavg()
+    if args.timing:
+        lines = _timing(args)
+        load = " / ".join(f"{x:.2f}" for x in load_at_start)
+        with open(args.out, "a") as f:
+            f.write(f"\n## Serial fit timing\n\nCommand: `python {' '.join(sys.argv)}`; "
+                    f"{datetime.datetime.now().isoformat(timespec='seconds')}; load average "
+                    f"at start {load}. One process, BLAS 1 thread, partial views of `train` "
+                    "mugs (with viewpoint).\n\n" + "\n".join(lines) + "\n")
+        return
     t_start = time.perf_counter()
     # one BLAS thread per process: the fits' matrices are tiny, threads only contend
     with threadpool_limits(limits=1, user_api="blas"):

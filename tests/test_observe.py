@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from partwarp.objects import get_family
 from partwarp.observe import Camera, observe, orbit_camera
 
 
@@ -12,8 +13,8 @@ def test_only_the_side_facing_the_camera_is_seen():
     cloud = observe({"ball": sphere}, Camera(position=(0.5, 0.0, 0.0)), np.random.default_rng(0),
                     noise_std=0.0)["ball"]
     assert 500 < len(cloud) <= 2000
-    # the far hemisphere stays hidden (z-buffer splatting lets a few silhouette pixels through)
-    assert (cloud[:, 0] > 0.0).mean() > 0.98
+    # the far hemisphere stays hidden, silhouettes included (its samples face away)
+    assert (cloud[:, 0] > 0.0).all()
     np.testing.assert_allclose(np.linalg.norm(cloud, axis=1), 0.05, atol=1e-3)
 
 
@@ -24,6 +25,25 @@ def test_a_part_behind_another_is_occluded():
     cam = orbit_camera((0, 0, 0), 0.6, azimuth_deg=0.0, elevation_deg=0.0)
     cloud = observe({"front": front, "back": back}, cam, np.random.default_rng(0))
     assert len(cloud["front"]) > 100 and len(cloud["back"]) == 0
+
+
+def test_the_point_cap_is_per_part_so_a_small_part_keeps_its_points():
+    big = trimesh.creation.box((0.02, 0.2, 0.2))
+    small = trimesh.creation.box((0.02, 0.02, 0.02))
+    small.apply_translation((0.0, 0.15, 0.0))
+    cam = orbit_camera((0, 0, 0), 0.6, azimuth_deg=0.0, elevation_deg=0.0)
+    alone = observe({"small": small}, cam, np.random.default_rng(0), max_points=None)["small"]
+    both = observe({"big": big, "small": small}, cam, np.random.default_rng(0), max_points=300)
+    assert len(alone) < 300 and len(both["big"]) == 300
+    assert len(both["small"]) == pytest.approx(len(alone), rel=0.05)  # all it has, not a share
+
+
+def test_a_mug_part_seen_by_the_benchmark_camera_gets_1000_to_2000_points():
+    mug = get_family("mug").sample("train", np.random.default_rng(0))
+    cam = orbit_camera((0, 0, 0.05), 0.5, azimuth_deg=0.0, elevation_deg=25.0, width=1280,
+                       height=960)  # the handle points along +x, towards the camera
+    seen = observe({k: p.mesh for k, p in mug.parts.items()}, cam, np.random.default_rng(0))
+    assert len(seen["cup"]) == 2000 and 1000 <= len(seen["handle"]) <= 2000
 
 
 def test_seeded_noise_is_reproducible_and_along_the_ray():

@@ -6,7 +6,9 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import chamfer, make_pose, rotation_angle, transform_points
 from partwarp.objects import get_family
+from partwarp.observe import observe, orbit_camera
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
+from partwarp.warp.evaluate import surface_chamfer
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +76,25 @@ def test_label_groups_restrict_matches(data):
                   model_labels=mod_labels)
 
 
+def test_a_train_cup_seen_from_one_side_is_reconstructed_within_2_5_mm():
+    cups = [o.parts["cup"].mesh for o in get_family("mug").sample_many("train", 8, seed=10)]
+    model = train_shape_model(cups[:5], np.random.default_rng(0), n_points=3000)
+    rng = np.random.default_rng(1)
+    errors = []
+    for cup in cups[5:]:
+        pose = make_pose(Rotation.from_rotvec([0.0, 0.0, rng.uniform(-np.pi, np.pi)]),
+                         [0.45, 0.0, 0.0])
+        truth = cup.copy().apply_transform(pose)
+        cam = orbit_camera(pose[:3, 3] + [0, 0, 0.05], 0.5, rng.uniform(0, 360), 25.0,
+                           width=1280, height=960)  # the benchmark's camera
+        cloud = observe({"cup": truth}, cam, rng)["cup"]
+        fit = fit_shape(model, cloud, "upright", rng=0,
+                        options=FitOptions(viewpoint=cam.position))
+        errors.append(surface_chamfer(fit.mesh(model), truth, rng))
+    # measured 0.8-1.9 mm (from the complete noise-free cloud: 0.5-0.9 mm)
+    assert max(errors) < 2.5e-3, errors
+
+
 def test_bad_clouds(data):
     model, _ = data
     with pytest.raises(ValueError, match="has 0 points"):
@@ -88,3 +109,7 @@ def test_bad_clouds(data):
         fit_shape(model, np.zeros((50, 2)))
     with pytest.raises(ValueError, match="mode must be"):
         fit_shape(model, np.ones((50, 3)), mode="sideways")
+    rng = np.random.default_rng(0)
+    from_points = train_shape_model([rng.normal(size=(60, 3)) * 0.05 for _ in range(2)], rng)
+    with pytest.raises(ValueError, match="viewpoint needs outward normals"):
+        fit_shape(from_points, np.ones((50, 3)), options=FitOptions(viewpoint=(1.0, 0.0, 0.0)))

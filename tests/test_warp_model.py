@@ -5,10 +5,12 @@ import zipfile
 
 import numpy as np
 import pytest
+import trimesh
 
 from partwarp.geometry import chamfer
 from partwarp.objects import get_family
 from partwarp.warp import FORMAT_VERSION, ModelFileError, ShapeModel, train_shape_model
+from partwarp.warp.model import pca_normals
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +46,23 @@ def test_size_is_kept_not_normalised():
     assert widths[2] / widths[0] == pytest.approx(1.25 / 0.8, rel=0.1)
 
 
+def test_normals_are_unit_surface_normals(model, meshes):
+    canonical = meshes[model.metadata["canonical_index"]]
+    np.testing.assert_allclose(np.linalg.norm(model.normals, axis=1), 1.0)
+    _, _, faces = trimesh.proximity.closest_point(canonical, model.points)
+    # mesh-trained: the outward normal of the face each canonical point lies on
+    agree = np.einsum("ij,ij->i", model.normals, canonical.face_normals[faces]) > 0.999
+    assert agree.mean() > 0.95
+
+
+def test_point_set_normals_are_estimated_by_local_pca():
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
+    normals = pca_normals(sphere.sample(3000, seed=0))
+    points = sphere.sample(3000, seed=0)
+    radial = points / np.linalg.norm(points, axis=1, keepdims=True)
+    assert np.median(np.abs(np.einsum("ij,ij->i", normals, radial))) > 0.99
+
+
 def test_sampled_latents_follow_training_variances(model):
     z = model.sample_latents(4000, np.random.default_rng(0))
     np.testing.assert_allclose(z.var(0), model.variances, rtol=0.1)
@@ -53,7 +72,7 @@ def test_save_load_round_trip_is_exact(model, tmp_path):
     path = tmp_path / "handle.npz"
     model.save(path)
     loaded = ShapeModel.load(path)
-    for name in ("points", "vertices", "faces", "mean", "components", "variances",
+    for name in ("points", "normals", "vertices", "faces", "mean", "components", "variances",
                  "train_latents"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(model, name))
     assert loaded.metadata == json.loads(json.dumps(model.metadata))

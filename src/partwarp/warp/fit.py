@@ -1,21 +1,27 @@
 """Inference: the latent, pose and scale of a shape model that explain an observed cloud.
 
 World model points are ``p_i = s R y_i(v) + t`` with ``y(v) = canonical + mean + C v`` (linear in
-the latent ``v``). The objective is
+the latent ``v``); ``n_i = R n0_i`` are their normals (the canonical's, rotated: the warp's small
+effect on normals is ignored). With ``r_j = p_{m(j)} - x_j`` the objective is
 
-    E = sum_j w_j |p_{m(j)} - x_j|^2 / noise^2
-        + prior_weight * (sum_k v_k^2 / var_k + (log s / scale_std)^2)
+    E = sum_j w_j rho(e_j) / noise^2 + prior_weight * (sum_k v_k^2 / var_k + (log s / scale_std)^2)
+    e_j = (n_{m(j)} . r_j)^2 + point_weight |r_j|^2,   rho(e) = c^2 log(1 + e / c^2)
 
 where ``m(j)`` is the nearest model point of observed point ``x_j`` within its match group (a
-one-sided Chamfer that tolerates occlusion), the worst ``trim`` fraction of each group is dropped
-(stray points), and the weights make every group contribute its mean. Groups default to one
-(all observed points against all model points); per-point integer labels for observed and model
-points restrict matches to equal labels, one group per label value and labelling.
+one-sided Chamfer that tolerates occlusion), measured mostly along the model normal
+(point-to-plane: converges in a few steps and has no floor from the model's point spacing), with
+a Cauchy loss of scale ``c = robust_scale`` against stray points that segmentation lets through
+(and optionally the worst ``trim`` fraction dropped). The weights make every group contribute
+its mean. Groups default to one (all observed points against all model points); per-point
+integer labels for observed and model points restrict matches to equal labels, one group per
+label value and labelling. With a known camera position (``FitOptions.viewpoint``) the model
+points the camera would see are matched to their nearest observed points as well (free space).
 
 Algorithm: (1) many rigid starts (yaws, or rotations for any pose) are aligned at once against the
 mean shape by a few vectorised trimmed-ICP steps with closed-form (Kabsch / yaw Procrustes) updates;
-(2) the best few are refined by damped Gauss-Newton over latent, rotation, translation and log-scale
-with KD-tree correspondences recomputed each step, stopping early when the cost stalls.
+(2) the best few get a few damped Gauss-Newton steps over latent, rotation, translation and
+log-scale with KD-tree correspondences recomputed each step; (3) the cheapest goes on until the
+cost stalls.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
+from threadpoolctl import threadpool_limits
 
 from partwarp.geometry import check_points, make_pose, transform_points
 from partwarp.warp.model import ShapeModel
@@ -44,19 +51,30 @@ class FitOptions:
     """Settings of :func:`fit_shape`; lengths in metres.
 
     ``n_starts``: rigid starts (default 12 yaws upright, 60 rotations any pose);
-    ``coarse_points``: observed points used to rank starts; ``n_refine``: starts kept for
-    Gauss-Newton; ``max_points``: observed points kept (random subset); ``noise``: residual
-    scale of the data term; ``scale_std``: prior std of
-    log-scale (``fit_scale=False`` fixes s = 1).
+    ``coarse_points``: observed points used to rank starts; ``n_refine``: starts that get
+    ``prune_iterations`` Gauss-Newton steps before all but the cheapest are dropped;
+    ``max_points``: observed points kept (random subset); ``noise``: residual scale of the data
+    term; ``trim``: fraction of worst matches dropped; ``robust_scale``: Cauchy loss scale;
+    ``point_weight``: weight of the point-to-point residual next to the point-to-plane one (keeps
+    sliding along flat surfaces in check); ``scale_std``: prior std of log-scale
+    (``fit_scale=False`` fixes s = 1).
+    ``viewpoint``: the camera position (world), if known. Then model points that the camera would
+    see (facing it and first along their ray) must also lie near observed points, with total
+    weight ``visible_weight`` and the worst ``visible_trim`` dropped: the one-sided Chamfer alone
+    cannot tell a cup from the same cup upside down, nor penalise surface invented where the
+    camera saw free space. Needs outward normals (models trained from meshes) and a cloud that
+    holds all the camera saw of the part (a part hidden by another part is not modelled).
     """
 
     n_starts: int | None = None
     n_refine: int = 3
+    prune_iterations: int = 3
     coarse_iterations: int = 8
     coarse_points: int = 150
     max_iterations: int = 30
     tolerance: float = 1e-4
-    trim: float = 0.03
+    trim: float = 0.0
+    robust_scale: float = 0.005
     point_weight: float = 0.1
     noise: float = 0.002
     prior_weight: float = 0.01
@@ -64,6 +82,9 @@ class FitOptions:
     scale_std: float = 0.05
     max_points: int = 500
     min_points: int = 10
+    viewpoint: tuple[float, float, float] | None = None
+    visible_weight: float = 1.0
+    visible_trim: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -146,12 +167,15 @@ def fit_shape(
     optional sequences of integer label arrays, (n,) and (model.n_points,); see
     :func:`label_groups`.
     """
-    t0 = time.perf_counter()
+    start_time = time.perf_counter()
     opt = options or FitOptions()
     if mode not in ("upright", "any"):
         raise ValueError(f"mode must be 'upright' or 'any', got {mode!r}")
     rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
     cloud = check_points(cloud, "observed cloud", min_points=opt.min_points)
+    if opt.viewpoint is not None and not model.has_mesh:
+        raise ValueError("FitOptions.viewpoint needs outward normals: a model trained from "
+                         "meshes, not point sets")
     if (observed_labels is None) != (model_labels is None):
         raise ValueError("give both observed_labels and model_labels, or neither")
     # a random subset: the cloud is already spread over the surface by the sensor
@@ -163,6 +187,14 @@ def fit_shape(
         groups = label_groups([np.asarray(o)[keep] for o in observed_labels], model_labels,
                               len(x), model.n_points)
 
+    # the fit's matrices are small: BLAS threads only contend, most on a busy machine
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _fit(model, x, groups, mode, opt, rng, start_time)
+
+
+def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitOptions,
+         rng: np.random.Generator, start_time: float) -> Fit:
+    """:func:`fit_shape` after input checks: coarse starts, pruned Gauss-Newton."""
     mean_shape = model.generate_points(None)
     rotations = _start_rotations(mode, opt.n_starts, rng)
     # the first points of the random subset are a smaller random subset: enough to rank starts
@@ -170,14 +202,16 @@ def fit_shape(
     coarse_groups = [(o, m) for o, m in coarse_groups if len(o)] or groups
     coarse_R, coarse_t, coarse_cost = _coarse_align(mean_shape, x, coarse_groups, rotations,
                                                     mode, opt)
-    best = None
-    for s in np.argsort(coarse_cost)[: opt.n_refine]:
-        result = _refine(model, x, groups, coarse_R[s], coarse_t[s], mode, opt)
-        if best is None or result[0] < best[0]:
-            best = result
-    cost, v, R, t, scale, chamfer_m, iterations = best
+    problem = _Problem(model, x, groups, mode, opt)
+    # every kept start gets a few steps, then only the cheapest goes on (most converge alike)
+    starts = [_refine(problem, coarse_R[s], coarse_t[s], np.zeros(model.n_components), 0.0,
+                      opt.prune_iterations) for s in np.argsort(coarse_cost)[: opt.n_refine]]
+    _, v, R, t, scale, _, pruned = min(starts, key=lambda result: result[0])
+    # its best state is the new run's step 0, so the result is never worse
+    cost, v, R, t, scale, chamfer_m, iterations = _refine(problem, R, t, v, np.log(scale),
+                                                          opt.max_iterations - pruned)
     return Fit(latent=v, pose=make_pose(R, t), scale=scale, cost=cost, chamfer_m=chamfer_m,
-               iterations=iterations, time_s=time.perf_counter() - t0, mode=mode,
+               iterations=pruned + iterations, time_s=time.perf_counter() - start_time, mode=mode,
                n_starts=len(rotations), n_observed=len(x))
 
 
@@ -194,16 +228,15 @@ def _start_rotations(mode: Mode, n_starts: int | None, rng: np.random.Generator)
     return (offset * Rotation.random(n, random_state=rng)).as_matrix()
 
 
-def _match(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float,
-           trees: list[cKDTree] | None = None):
+def _match(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float):
     """Trimmed nearest-model-point matches for every group.
 
     Returns observed indices, model indices, weights (summing to 1) and distances, all (m,).
     """
     obs_all, mod_all, w_all, d_all = [], [], [], []
-    for g, (obs, mod) in enumerate(groups):
-        tree = trees[g] if trees is not None else cKDTree(points[mod])
-        d, j = tree.query(x[obs], k=1)
+    for obs, mod in groups:
+        # one tree per group and step: the model moves and warps between steps
+        d, j = _tree(points[mod]).query(x[obs], k=1)
         n_keep = max(1, int(np.ceil((1.0 - trim) * len(obs))))
         kept = np.argpartition(d, n_keep - 1)[:n_keep] if n_keep < len(obs) else slice(None)
         obs_all.append(obs[kept])
@@ -220,7 +253,7 @@ def _coarse_align(shape: np.ndarray, x: np.ndarray, groups: Groups, rotations: n
 
     Returns rotations (S, 3, 3), translations (S, 3) and the weighted mean squared residual (S,).
     """
-    trees = [cKDTree(shape[mod]) for _, mod in groups]
+    trees = [_tree(shape[mod]) for _, mod in groups]
     R = rotations.copy()
     t = x.mean(0) - np.einsum("sij,j->si", R, shape.mean(0))
     n_groups = len(groups)
@@ -264,35 +297,63 @@ def _weighted_rigid(a: np.ndarray, b: np.ndarray, w: np.ndarray, mode: Mode):
     return R, mu_b - np.einsum("sij,sj->si", R, mu_a)
 
 
-def _refine(model: ShapeModel, x: np.ndarray, groups: Groups, R: np.ndarray, t: np.ndarray,
-            mode: Mode, opt: FitOptions):
-    """Damped Gauss-Newton over (latent, rotation, translation, log-scale) from one start.
+@dataclass
+class _Problem:
+    """What every Gauss-Newton run of one fit shares (built once per fit)."""
+
+    model: ShapeModel
+    x: np.ndarray
+    groups: Groups
+    mode: Mode
+    opt: FitOptions
+
+    def __post_init__(self) -> None:
+        n = self.model.n_points
+        self.base = self.model.points + self.model.mean[:n]  # (N, 3)
+        self.comps = self.model.components[:, :n]  # (d, N, 3)
+        self.view = (None if self.opt.viewpoint is None
+                     else np.asarray(self.opt.viewpoint, dtype=np.float64))
+        if self.view is not None:
+            self.x_tree = cKDTree(self.x)
+            self.spacing = float(np.median(cKDTree(self.base).query(self.base, k=2)[0][:, 1]))
+
+
+def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s: float,
+            max_iterations: int):
+    """Damped Gauss-Newton over (latent, rotation, translation, log-scale) from one state.
 
     Returns (cost, latent, R, t, scale, chamfer_m, iterations) of the best state visited.
     """
-    n = model.n_points
-    base = model.points + model.mean[:n]
-    comps = model.components[:, :n]  # (d, N, 3)
+    model, x, groups, mode, opt = (problem.model, problem.x, problem.groups, problem.mode,
+                                   problem.opt)
+    base, comps, view = problem.base, problem.comps, problem.view
     d = model.n_components
     prior_diag = opt.prior_weight / model.variances
-    v, log_s = np.zeros(d), 0.0
     best, previous = None, np.inf
     n_rot = 1 if mode == "upright" else 3
-    for it in range(opt.max_iterations + 1):
+    for it in range(max_iterations + 1):
         s = np.exp(log_s)
         y = base + np.tensordot(v, comps, axes=1)
         q = s * y @ R.T
         obs, mod, w, dist = _match(q + t, x, groups, opt.trim)
+        chamfer_m = float(w @ dist)  # observed -> model only: the number callers judge by
+        if view is not None:
+            obs, mod, w = _add_visible_matches(q + t, model.normals @ R.T, problem.x_tree, view,
+                                               problem.spacing, obs, mod, w, opt)
         r = q[mod] + t - x[obs]  # (m, 3)
         # the warp's effect on normals is ignored: canonical normals, rotated
         normal = model.normals[mod] @ R.T  # (m, 3)
         r_plane = np.einsum("mi,mi->m", normal, r)
         prior = prior_diag @ v**2 + opt.prior_weight * (log_s / opt.scale_std) ** 2
-        data = w @ (r_plane**2 + opt.point_weight * (r**2).sum(1)) / opt.noise**2
+        # Cauchy loss c^2 log(1 + e / c^2) of the squared residual e: strays far from the
+        # model lose their pull, points a few mm off (a hidden base edge) keep most of it
+        e = r_plane**2 + opt.point_weight * (r**2).sum(1)
+        c2 = opt.robust_scale**2
+        data = w @ (c2 * np.log1p(e / c2)) / opt.noise**2
         cost = float(data + prior)
         if best is None or cost < best[0]:
-            best = (cost, v.copy(), R.copy(), t.copy(), float(s), float(w @ dist), it)
-        if it == opt.max_iterations or previous - cost < opt.tolerance * cost:
+            best = (cost, v.copy(), R.copy(), t.copy(), float(s), chamfer_m, it)
+        if it == max_iterations or previous - cost < opt.tolerance * cost:
             break
         previous = cost
         # Jacobian of r (m, 3, p): latent, rotation (left increment), translation, log-scale
@@ -307,7 +368,7 @@ def _refine(model: ShapeModel, x: np.ndarray, groups: Groups, R: np.ndarray, t: 
             blocks.append(qm[:, :, None])
         J = np.concatenate(blocks, axis=2)
         J_plane = np.einsum("mi,mip->mp", normal, J)  # (m, p), normal held fixed
-        wn = w / opt.noise**2
+        wn = w / (1.0 + e / c2) / opt.noise**2  # IRLS weights of the Cauchy loss
         H = (J_plane * wn[:, None]).T @ J_plane
         g = (J_plane * wn[:, None]).T @ r_plane
         if opt.point_weight > 0:
@@ -329,6 +390,43 @@ def _refine(model: ShapeModel, x: np.ndarray, groups: Groups, R: np.ndarray, t: 
         if opt.fit_scale:
             log_s += delta[-1]
     return best
+
+
+def _add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTree,
+                         view: np.ndarray, spacing: float, obs: np.ndarray, mod: np.ndarray,
+                         w: np.ndarray, opt: FitOptions):
+    """Append (observed, model, weight) pairs for model points the camera at ``view`` sees.
+
+    ``points``, ``normals``: (N, 3) world model points and outward normals. A point is seen when
+    it faces the camera and is the nearest of its cell in an angular z-buffer whose cells are
+    about two model-point spacings wide. Returns the extended ``obs``, ``mod``, ``w``.
+    """
+    rays = points - view
+    depth = np.linalg.norm(rays, axis=1)
+    facing = np.flatnonzero(np.einsum("ni,ni->n", normals, rays) < 0)
+    if len(facing) == 0:
+        return obs, mod, w
+    centre = rays[facing].mean(0) / depth[facing].mean()
+    # image-plane coordinates about the mean viewing direction, in cells
+    basis = np.linalg.svd(np.eye(3) - np.outer(centre, centre) / (centre @ centre))[0][:, :2]
+    cell = 2.0 * spacing / np.median(depth[facing])
+    uv = np.floor((rays[facing] / depth[facing, None]) @ basis / cell).astype(np.int64)
+    uv -= uv.min(axis=0)
+    key = uv[:, 0] * (uv[:, 1].max() + 1) + uv[:, 1]  # one integer per cell
+    order = np.lexsort((depth[facing], key))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    seen = facing[order[first]]
+    d, j = x_tree.query(points[seen], k=1)
+    n_keep = max(1, int(np.ceil((1.0 - opt.visible_trim) * len(seen))))
+    kept = np.argpartition(d, n_keep - 1)[:n_keep]
+    return (np.concatenate([obs, j[kept]]), np.concatenate([mod, seen[kept]]),
+            np.concatenate([w, np.full(n_keep, opt.visible_weight / n_keep)]))
+
+
+def _tree(points: np.ndarray) -> cKDTree:
+    """A KD-tree built for one use: unbalanced, uncompacted nodes build 2-3x faster."""
+    return cKDTree(points, balanced_tree=False, compact_nodes=False)
 
 
 def _yaw_matrices(yaws: np.ndarray) -> np.ndarray:

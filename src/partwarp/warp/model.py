@@ -31,7 +31,8 @@ from partwarp.warp.registration import register_nonrigid
 
 FORMAT_NAME = "partwarp.shape_model"
 FORMAT_VERSION = 1
-_ARRAYS = ("points", "normals", "vertices", "faces", "mean", "components", "variances", "train_latents")
+_ARRAYS = ("points", "normals", "vertices", "faces", "mean", "components", "variances",
+           "train_latents")
 
 
 class ModelFileError(ValueError):
@@ -43,8 +44,8 @@ class ShapeModel:
     """A trained shape model (immutable; build with :func:`train_shape_model` or :meth:`load`).
 
     Arrays (metres): ``points`` (N, 3) canonical surface samples; ``normals`` (N, 3) their unit
-    normals (from the mesh faces, or local PCA for point sets; sign arbitrary); ``vertices`` (V, 3) and
-    ``faces`` (F, 3) int64 canonical mesh (V = F = 0 when trained from point sets);
+    normals (from the mesh faces, or local PCA for point sets; sign arbitrary); ``vertices``
+    (V, 3) and ``faces`` (F, 3) int64 canonical mesh (V = F = 0 when trained from point sets);
     ``mean`` (N + V, 3) mean displacement; ``components`` (d, N + V, 3) principal directions,
     orthonormal over the surface rows; ``variances`` (d,) latent variances; ``train_latents``
     (K, d) latents of the training examples. ``metadata``: JSON-friendly facts about training.
@@ -245,7 +246,8 @@ def train_shape_model(
         "library": "pycpd", "alpha": alpha, "beta": beta, "unit_m": unit, "points": cpd_points,
         "iterations": iterations}, "n_dropped_components": int((~keep).sum()),
         "training_chamfer_m": [float(c) for c in mean_chamfer], **(metadata or {})}
-    return ShapeModel(canonical, normals, vertices, faces, mean, components, variances, latents, meta)
+    return ShapeModel(canonical, normals, vertices, faces, mean, components, variances, latents,
+                      meta)
 
 
 def _example_points(example: Example, index: int, n: int,

@@ -10,10 +10,10 @@ between source and target is kept (it is part of what the warp must learn).
 
 from __future__ import annotations
 
-from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from partwarp.geometry import check_points
 
@@ -70,19 +70,10 @@ def register_nonrigid(
         max_iterations=max_iterations, tolerance=tolerance,
     )
     # Multi-threaded BLAS makes these (m, m) solves several times slower on 2 busy cores.
-    with _single_threaded_blas():
+    with threadpool_limits(limits=1, user_api="blas"):
         reg.register()
     return CPDWarp(source.copy(), np.array(reg.W), float(beta), origin, float(unit),
                    int(reg.iteration))
-
-
-def _single_threaded_blas() -> AbstractContextManager:
-    """Limit BLAS to one thread if threadpoolctl is installed (optional), else do nothing."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _registration_class() -> type:

@@ -1,0 +1,130 @@
+"""Benchmark of one-shot transfer without the simulator: accuracy on the demo's own objects,
+geometric placement error on new objects, and the time of one transfer.
+
+Mug on rack. Category models from 5 `train` objects each (default training settings); one
+scripted demonstration on `train` objects. Then, per method:
+
+- self: the demonstration's own objects in new random upright poses (complete clouds); error of
+  the placement against the demonstrated relative pose (mm, degrees);
+- new: `wide` mugs and racks, observed by four virtual depth cameras (the R-NDF layout, 1 mm
+  noise); error = distance of the placed handle opening's centre from the peg axis (mm; the
+  expert puts it on the axis), and the time of one transfer (fit both objects + relations +
+  final pose).
+
+    python benchmarks/transfer.py --trials 30 --out benchmarks/results/transfer.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from partwarp.category import train_category
+from partwarp.geometry import invert_pose, make_pose, rotation_angle, transform_points, yaw_matrix
+from partwarp.objects import get_family
+from partwarp.observe import observe, orbit_camera
+from partwarp.skill import hang_mug, learn_skill, transfer
+
+METHODS = ("psw", "iw")
+CAMERA_YAWS = (20.0, 160.0, 210.0, 330.0)
+
+
+def random_pose(rng: np.random.Generator, y_range: tuple[float, float]) -> np.ndarray:
+    return make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
+                     [rng.uniform(0.4, 0.5), rng.uniform(*y_range), 0.0])
+
+
+def four_views(obj, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Fused part-labelled clouds of ``obj`` (world frame) from four cameras around it."""
+    meshes = {n: p.mesh for n, p in obj.parts.items()}
+    focus = obj.mesh().bounds.mean(axis=0)
+    views = [observe(meshes, orbit_camera(focus, 0.9, yaw, 25.0), rng, max_points=600)
+             for yaw in CAMERA_YAWS]
+    return {n: np.concatenate([v[n] for v in views]) for n in meshes}
+
+
+def peg_error(placement: np.ndarray, mug, rack) -> float:
+    """Distance (m) of the placed handle-opening centre from the peg's axis."""
+    opening = transform_points(placement, mug.frames["handle_opening"][None, :3, 3])[0]
+    base, tip = rack.frames["peg_base"][:3, 3], rack.frames["peg_tip"][:3, 3]
+    axis = (tip - base) / np.linalg.norm(tip - base)
+    v = opening - base
+    return float(np.linalg.norm(v - (v @ axis) * axis))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--trials", type=int, default=30)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/transfer.md"))
+    args = parser.parse_args(argv)
+    rng = np.random.default_rng(args.seed)
+    mugs = get_family("mug").sample_many("train", 5, args.seed)
+    racks = get_family("rack").sample_many("train", 5, args.seed)
+    models = (train_category(mugs, rng, progress=True), train_category(racks, rng, progress=True))
+    demo_mug, demo_rack = mugs[0], racks[0]
+    mug_start, rack_pose = random_pose(rng, (-0.3, -0.2)), random_pose(rng, (0.075, 0.2))
+    demo = hang_mug(demo_mug, demo_rack, mug_start, rack_pose, rng)
+    skills = {m: learn_skill(demo, *models, method=m, rng=args.seed) for m in METHODS}
+    results = {m: {"self_mm": [], "self_deg": [], "new_mm": [], "time_s": []} for m in METHODS}
+    for i in tqdm(range(args.trials), desc="trials"):
+        trial = np.random.default_rng([args.seed, i])
+        # the demonstration's own objects in new poses: complete clouds
+        moves = [random_pose(trial, (-0.3, -0.2)), random_pose(trial, (0.075, 0.2))]
+        child = {n: transform_points(moves[0] @ invert_pose(mug_start), c)
+                 for n, c in demo.child.items()}
+        parent = {n: transform_points(moves[1] @ invert_pose(rack_pose), c)
+                  for n, c in demo.parent.items()}
+        expected = moves[1] @ invert_pose(rack_pose) @ demo.transform @ mug_start @ invert_pose(
+            moves[0])
+        # new wide objects, seen by four cameras
+        mug = get_family("mug").sample("wide", trial).transformed(random_pose(trial, (-0.3, -0.2)))
+        rack = get_family("rack").sample("wide", trial).transformed(
+            random_pose(trial, (0.075, 0.2)))
+        mug_clouds, rack_clouds = four_views(mug, trial), four_views(rack, trial)
+        for m in METHODS:
+            own = transfer(skills[m], child, parent, rng=0).placement
+            results[m]["self_mm"].append(1e3 * np.linalg.norm(own[:3, 3] - expected[:3, 3]))
+            results[m]["self_deg"].append(np.degrees(rotation_angle(own[:3, :3],
+                                                                    expected[:3, :3])))
+            new = transfer(skills[m], mug_clouds, rack_clouds, rng=0)
+            results[m]["new_mm"].append(1e3 * peg_error(new.placement, mug, rack))
+            results[m]["time_s"].append(new.timings["total_s"])
+    lines = [
+        "# One-shot transfer, mug on rack (no simulator)", "",
+        f"Command: `python benchmarks/transfer.py {' '.join(argv or sys.argv[1:])}`  ",
+        f"Date: {datetime.datetime.now().isoformat(timespec='minutes')}  ",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"load average at start {os.getloadavg()[0]:.1f}, Python {platform.python_version()}, "
+        f"numpy {np.__version__}", "",
+        "Relations chosen: " + "; ".join(
+            f"{m}: {', '.join(f'{c}-{p}' for c, p in skills[m].relations)}" for m in METHODS),
+        "", f"{args.trials} trials; medians (p90).", "",
+        "| method | own objects, new poses: mm | degrees | new wide objects: opening to peg "
+        "axis mm | share within 5 mm | transfer s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for m in METHODS:
+        r = {k: np.array(v) for k, v in results[m].items()}
+
+        def cell(a: np.ndarray) -> str:
+            return f"{np.median(a):.1f} ({np.percentile(a, 90):.1f})"
+
+        lines.append(f"| {m} | {cell(r['self_mm'])} | {cell(r['self_deg'])} | "
+                     f"{cell(r['new_mm'])} | {(r['new_mm'] < 5).mean():.0%} | "
+                     f"{np.median(r['time_s']):.2f} |")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
