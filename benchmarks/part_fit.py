@@ -63,9 +63,10 @@ def sample_meshes(meshes, n: int, rng: np.random.Generator) -> np.ndarray:
     return np.asarray(trimesh.sample.sample_surface(mesh, n, seed=rng)[0])
 
 
-# (label, variant, calibrated thresholds?) -- "labels-paper" recomputes thresholds per cloud
-CONFIGS = [("labels", "labels", True), ("labels-paper", "labels", False),
-           ("parts", "parts", True), ("whole", "whole", True)]
+# (label, variant, calibrated thresholds?): "labels" is the paper's per-cloud rule (the default),
+# "labels-calibrated" takes the thresholds from the training canonical
+CONFIGS = [("labels", "labels", False), ("labels-calibrated", "labels", True),
+           ("parts", "parts", False), ("whole", "whole", False)]
 
 
 def run_view(model: CategoryModel, obj, view: str, rng: np.random.Generator):

@@ -72,8 +72,7 @@ def test_labels_on_the_canonical_agree_with_labels_on_an_observation_of_it(mug_m
         _, clouds = _view(canonical, 0.0, azimuth, 30.0, seed=2)
         world_to_object = make_pose(translation=[-0.4, 0.2, 0.0])
         local = {n: c @ np.eye(3) + world_to_object[:3, 3] for n, c in clouds.items()}
-        observed = part_labellings(local, "handle", ["cup"],
-                                   thresholds=mug_model.thresholds["handle"])["cup"]
+        observed = part_labellings(local, "handle", ["cup"])["cup"]  # as fit_object does
         model_points = mug_model.parts["handle"].points
         nearest = np.argmin(np.linalg.norm(local["handle"][:, None] - model_points[None], axis=2),
                             axis=1)

@@ -5,25 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import make_pose
 from partwarp.objects import FAMILIES, PartObject
 from partwarp.objects.io import import_mesh
-from partwarp.objects.segment import label_points, segment_mesh, segment_points
-
-
-def nearest_part_accuracy(original: PartObject, imported: PartObject,
-                          rng: np.random.Generator, n: int = 2000) -> float:
-    """Share of the original's surface samples whose nearest imported part has their label."""
-    names = list(imported.parts)
-    trees = [cKDTree(imported.parts[k].mesh.sample(10000, seed=rng)) for k in names]
-    correct = 0
-    for part, points in original.sample_points(n, rng).items():
-        distances = np.column_stack([tree.query(points)[0] for tree in trees])
-        correct += int((np.array(names)[distances.argmin(axis=1)] == part).sum())
-    return correct / n
+from partwarp.objects.segment import (
+    label_points,
+    nearest_part_accuracy,
+    segment_mesh,
+    segment_points,
+)
 
 
 def randomly_placed(family: str, dist: str, seed: int) -> PartObject:
@@ -42,9 +34,9 @@ def one_mesh(obj: PartObject, join: str) -> trimesh.Trimesh:
     return trimesh.boolean.union(meshes, engine="manifold")
 
 
-CASES = [("mug", "train"), ("mug", "wide"), ("rack", "train"), ("rack", "wide")]
-if "narrow" in FAMILIES["rack"].distributions:  # steep pegs running close to the trunk
-    CASES.append(("rack", "narrow"))
+# racks also from "narrow": steep pegs running close to the trunk
+CASES = [("mug", "train"), ("mug", "wide"), ("rack", "train"), ("rack", "wide"),
+         ("rack", "narrow")]
 
 
 @pytest.mark.parametrize("join", ["concatenate", "union"])

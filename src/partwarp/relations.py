@@ -12,12 +12,12 @@ in place) and an observed cloud (against the observed clouds of the other parts)
 only matches points that share every label (:func:`partwarp.warp.label_groups`).
 
 The paper recomputes both thresholds on every cloud (a fraction of the median distance, the
-mean height). On a partial view that shifts them: when only the handle's ends are visible, all
-its points are close to the cup, yet the median rule still calls only the closest ones "near".
-So by default the thresholds are *calibrated*: measured once on the complete canonical (in
-metres, and as a height above the object's base) and applied unchanged to observations, which
-keeps labels on views consistent with labels on the model. ``LabelRule(calibrated=False)`` is
-the paper's per-cloud rule.
+mean height); that is the default. On a partial view that shifts them: when only the handle's
+ends are visible, all its points are close to the cup, yet the median rule still calls only the
+closest ones "near". ``LabelRule(calibrated=True)`` instead measures the thresholds once on the
+complete canonical (in metres, and as a height above the object's base) and applies them
+unchanged to observations. Measured on `wide` mugs (benchmarks/results/part_fit.md) it gives a
+lower object Chamfer but flips more half-hidden handles, so it is an option, not the default.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ class LabelRule:
 
     rule: Literal["median", "reference"] = "median"
     ratio: float = 0.4
-    calibrated: bool = True
+    calibrated: bool = False
 
     def __post_init__(self) -> None:
         if self.rule not in ("median", "reference"):

@@ -40,6 +40,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from partwarp.geometry import check_points
+from partwarp.objects.base import PartObject
 
 SEGMENTERS: dict[str, tuple[str, str]] = {
     "mug": ("cup", "handle"),
@@ -303,3 +304,15 @@ def _protrusion(profile: RevolutionProfile, points: np.ndarray, pairs: np.ndarra
     seed_weight = np.bincount(component[seed], weights=weights[seed], minlength=component.max() + 1)
     mask[candidate] = component[candidate] == seed_weight.argmax()
     return mask
+
+
+def nearest_part_accuracy(original: PartObject, imported: PartObject,
+                          rng: np.random.Generator, n: int = 2000) -> float:
+    """Share of the original's surface samples whose nearest imported part has their label."""
+    names = list(imported.parts)
+    trees = [cKDTree(imported.parts[k].mesh.sample(10000, seed=rng)) for k in names]
+    correct = 0
+    for part, points in original.sample_points(n, rng).items():
+        distances = np.column_stack([tree.query(points)[0] for tree in trees])
+        correct += int((np.array(names)[distances.argmin(axis=1)] == part).sum())
+    return correct / n
