@@ -22,14 +22,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import datetime
-import os
-import platform
 import sys
 from pathlib import Path
 
 import numpy as np
 import trimesh
+from common import header
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
@@ -129,12 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/part_fit.md"))
     args = parser.parse_args(argv)
     lines = [
-        "# Relational descriptors: whole vs parts vs parts + labels", "",
-        f"Command: `python benchmarks/part_fit.py {' '.join(argv or sys.argv[1:])}`  ",
-        f"Date: {datetime.datetime.now().isoformat(timespec='minutes')}  ",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-        f"load average at start {os.getloadavg()[0]:.1f}, Python {platform.python_version()}, "
-        f"numpy {np.__version__}, trimesh {trimesh.__version__}", "",
+        *header("Relational descriptors: whole vs parts vs parts + labels", argv),
         "Training: 5 `train` objects per category. Test: `wide` objects, one partial view each "
         "(1 mm noise), random upright pose. Medians (p90) over views; see the script's "
         "docstring for the metrics.", "",

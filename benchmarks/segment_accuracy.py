@@ -10,13 +10,13 @@ its original surface points are labelled by the nearest imported part.
 from __future__ import annotations
 
 import argparse
-import datetime
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import trimesh
+from common import header
 from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import make_pose
@@ -33,9 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--n", type=int, default=10, help="objects per case")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/segment_accuracy.md"))
     args = parser.parse_args(argv)
-    lines = ["# Segmenter accuracy", "",
-             f"Command: `python benchmarks/segment_accuracy.py {' '.join(argv or sys.argv[1:])}`"
-             f"  \nDate: {datetime.datetime.now().isoformat(timespec='minutes')}", "",
+    lines = [*header("Segmenter accuracy", argv),
              "Share of original surface points (2000 per object) whose nearest imported part "
              "is their own part.", "",
              "| family | dist | one mesh made by | objects | min | median |",

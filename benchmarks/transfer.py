@@ -17,13 +17,11 @@ scripted demonstration on `train` objects. Then, per method:
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import sys
 from pathlib import Path
 
 import numpy as np
+from common import header
 from tqdm import tqdm
 
 from partwarp.category import train_category
@@ -98,12 +96,7 @@ def main(argv: list[str] | None = None) -> int:
             results[m]["new_mm"].append(1e3 * peg_error(new.placement, mug, rack))
             results[m]["time_s"].append(new.timings["total_s"])
     lines = [
-        "# One-shot transfer, mug on rack (no simulator)", "",
-        f"Command: `python benchmarks/transfer.py {' '.join(argv or sys.argv[1:])}`  ",
-        f"Date: {datetime.datetime.now().isoformat(timespec='minutes')}  ",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-        f"load average at start {os.getloadavg()[0]:.1f}, Python {platform.python_version()}, "
-        f"numpy {np.__version__}", "",
+        *header("One-shot transfer, mug on rack (no simulator)", argv),
         "Relations chosen: " + "; ".join(
             f"{m}: {', '.join(f'{c}-{p}' for c, p in skills[m].relations)}" for m in METHODS),
         "", f"{args.trials} trials; medians (p90).", "",
