@@ -9,7 +9,7 @@ from partwarp import __version__
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from partwarp.cli import models, objects, skill
+    from partwarp.cli import bench, models, objects, skill
 
     parser = argparse.ArgumentParser(
         prog="partwarp",
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     groups = parser.add_subparsers(dest="group", required=True, metavar="COMMAND")
     objects.add_parser(groups)
     models.add_parser(groups)
+    bench.add_parser(groups)
     skill.add_parser(groups)
     return parser
 

@@ -1,1 +1,1 @@
-"""PyBullet simulation: bodies from part objects (more in the benchmark issue)."""
+"""PyBullet simulation: a world with a table, bodies from part objects, RGB-D cameras."""

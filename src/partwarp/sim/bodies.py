@@ -2,7 +2,9 @@
 
 Every convex piece becomes its own link, welded to the base by a fixed joint, so that the
 body keeps the part's concavities (a cup's inside, a handle's hole) and the segmentation
-image (object id + link index) tells which part a pixel shows.
+image (object id + link index) tells which part a pixel shows. The first link of every part
+carries the part's surface mesh as its visual shape (what cameras see); the other links of the
+part have none, so a pixel's link always names its part.
 """
 
 from __future__ import annotations
@@ -10,8 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 from scipy.spatial.transform import Rotation
 
+from partwarp.geometry import invert_pose, make_pose
 from partwarp.objects.base import PartObject
 
 DENSITY = 800.0  # kg/m^3, roughly ceramic-filled plastic; only sets masses and inertias
@@ -23,6 +27,30 @@ class SimBody:
 
     body_id: int
     link_parts: dict[int, str]
+
+    def pose(self, client: int) -> np.ndarray:
+        """(4, 4) current object -> world pose (PyBullet reports the base's inertial frame)."""
+        import pybullet as pb
+
+        position, orientation = pb.getBasePositionAndOrientation(self.body_id,
+                                                                 physicsClientId=client)
+        com = make_pose(Rotation.from_quat(orientation), position)
+        return com @ invert_pose(self._inertial(client))
+
+    def set_pose(self, client: int, pose: np.ndarray) -> None:
+        """Teleport the body to object -> world ``pose`` (4, 4)."""
+        import pybullet as pb
+
+        position, orientation = pose_to_pybullet(pose @ self._inertial(client))
+        pb.resetBasePositionAndOrientation(self.body_id, position, orientation,
+                                           physicsClientId=client)
+
+    def _inertial(self, client: int) -> np.ndarray:
+        """(4, 4) the base's inertial frame in the object frame."""
+        import pybullet as pb
+
+        position, orientation = pb.getDynamicsInfo(self.body_id, -1, physicsClientId=client)[3:5]
+        return make_pose(Rotation.from_quat(orientation), position)
 
 
 def pose_to_pybullet(pose: np.ndarray) -> tuple[list[float], list[float]]:
@@ -41,6 +69,9 @@ def spawn_object(client: int, obj: PartObject, pose: np.ndarray | None = None,
     pieces = [(name, piece) for name, part in obj.parts.items() for piece in part.pieces]
     shapes = [pb.createCollisionShape(pb.GEOM_MESH, vertices=piece.vertices.tolist(),
                                       physicsClientId=client) for _, piece in pieces]
+    first = {name: i for i, (name, _) in reversed(list(enumerate(pieces)))}
+    visuals = [_visual_shape(client, obj.parts[name].mesh) if first[name] == i else -1
+               for i, (name, _) in enumerate(pieces)]
     masses = [0.0 if fixed else DENSITY * abs(piece.volume) for _, piece in pieces]
     centres = [piece.center_mass.tolist() for _, piece in pieces]
     n_links = len(pieces) - 1
@@ -49,12 +80,13 @@ def spawn_object(client: int, obj: PartObject, pose: np.ndarray | None = None,
     body = pb.createMultiBody(
         baseMass=masses[0],
         baseCollisionShapeIndex=shapes[0],
+        baseVisualShapeIndex=visuals[0],
         basePosition=position,
         baseOrientation=orientation,
         baseInertialFramePosition=centres[0],
         linkMasses=masses[1:],
         linkCollisionShapeIndices=shapes[1:],
-        linkVisualShapeIndices=[-1] * n_links,
+        linkVisualShapeIndices=visuals[1:],
         linkPositions=[[0.0, 0.0, 0.0]] * n_links,
         linkOrientations=[identity] * n_links,
         linkInertialFramePositions=centres[1:],
@@ -66,3 +98,11 @@ def spawn_object(client: int, obj: PartObject, pose: np.ndarray | None = None,
     )
     link_parts = {i - 1: name for i, (name, _) in enumerate(pieces)}
     return SimBody(body, link_parts)
+
+
+def _visual_shape(client: int, mesh: trimesh.Trimesh) -> int:
+    import pybullet as pb
+
+    return pb.createVisualShape(pb.GEOM_MESH, vertices=mesh.vertices.tolist(),
+                                indices=mesh.faces.reshape(-1).tolist(),
+                                physicsClientId=client)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from partwarp.geometry import kabsch, rotation_angle, transform_points
+from partwarp.geometry import chamfer, kabsch, rotation_angle, transform_points
 
 ICP_ITERATIONS = 30
 ICP_TRIM = 0.1  # share of the worst matches left out of each update (partial overlap, outliers)
@@ -32,6 +32,15 @@ class Placement:
     transform: np.ndarray
     residual_m: float
     confidence: float
+
+
+def placement_error(T_a: np.ndarray, T_b: np.ndarray, points: np.ndarray) -> float:
+    """Two-sided Chamfer (m) between ``points`` (n, 3) moved by ``T_a`` and by ``T_b``.
+
+    Unlike :func:`pose_distance` it does not count motions the child's shape cannot show: a
+    bowl turned about its own axis is placed just as well.
+    """
+    return chamfer(transform_points(T_a, points), transform_points(T_b, points))
 
 
 def pose_distance(T_a: np.ndarray, T_b: np.ndarray) -> float:

@@ -36,7 +36,7 @@ from partwarp.skill.interaction import (
     find_interaction_points,
     surface_points,
 )
-from partwarp.skill.placement import Placement, backed_off, fit_placement, pose_distance
+from partwarp.skill.placement import Placement, backed_off, fit_placement, placement_error
 from partwarp.skill.selection import Pair, RelationSet, select_relations
 from partwarp.warp import FitOptions, ShapeModel
 
@@ -246,10 +246,12 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
                 options: FitOptions | None = None, self_trials: int = SELF_TRIALS) -> Skill:
     """Learn a skill from ``demo``; ``extra_demos`` only help score the relation sets.
 
-    Relation sets are scored by the mean pose distance (m + rad) between the demonstrated
-    transform and the transfer of each demonstration onto its own objects, re-posed
-    ``self_trials`` times by a random yaw and shift and fitted afresh: a set that leans on a part
-    whose pose the fit cannot pin down (a cup's yaw, a trunk's) then scores badly.
+    Relation sets are scored by the mean placement error (:func:`placement_error`: Chamfer, m,
+    between the child's cloud at the predicted and at the demonstrated final pose) of the
+    transfer of each demonstration onto its own objects, re-posed ``self_trials`` times by a
+    random yaw and shift and fitted afresh: a set that leans on a part whose pose the fit cannot
+    pin down (a cup's yaw, a trunk's) then scores badly, while a bowl's own arbitrary yaw does not
+    count against any set.
     """
     method = get_method(method)
     rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
@@ -280,8 +282,9 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
                   for c, p, T in trials]
 
         def score(relations: RelationSet) -> float:
-            return float(np.mean([pose_distance(_place(parts, relations, cf, pf, obs, rng)[0]
-                                                .transform, T) for cf, pf, obs, T in fitted]))
+            return float(np.mean([placement_error(
+                _place(parts, relations, cf, pf, obs, rng)[0].transform, T,
+                np.concatenate(list(obs.values()))[::4]) for cf, pf, obs, T in fitted]))
 
         relations, scores = select_relations(pairs, score)
     else:

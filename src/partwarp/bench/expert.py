@@ -1,0 +1,64 @@
+"""The oracle: the scripted expert's placement, cleared of the parent's collision shapes.
+
+The expert's pose (:mod:`partwarp.skill.expert`) is geometry on surface meshes; the simulator
+collides convex pieces, which bulge a little past the surface, and the expert's resting height
+for a bowl uses the rim's outer edge. So the oracle takes the smallest move, in
+``RETREAT_STEP_M`` steps up to ``MAX_RETREAT_M`` along one of the task's clearing directions
+(up for a bowl; for a mug along the peg, up or down), that leaves it clear of the parent.
+The demonstration uses the same pose, so what the methods learn is a placement the simulator
+accepts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from partwarp.bench.tasks import Scene, Task, sample_scene
+from partwarp.geometry import invert_pose, make_pose
+from partwarp.objects.base import PartObject
+from partwarp.sim.world import World
+from partwarp.skill import Demonstration
+
+RETREAT_STEP_M = 0.0005
+MAX_RETREAT_M = 0.02
+CLEAR_M = 5e-4  # penetration the oracle accepts: PyBullet reports up to ~0.2 mm at 2 mm clearance
+DEMO_POINTS = 1500
+
+
+def oracle_placement(world: World, task: Task, scene: Scene) -> np.ndarray:
+    """(4, 4) child start -> placed transform: the expert's pose, retreated clear of the parent.
+
+    Resets ``world``; the parent is spawned fixed at its start pose.
+    """
+    posed_parent = scene.parent.transformed(scene.parent_pose)
+    expert = task.expert_pose(scene.child, posed_parent)
+    world.reset()
+    parent = world.spawn(scene.parent, scene.parent_pose, fixed=True).body_id
+    child = world.spawn(scene.child, expert, fixed=True)
+    directions = task.clearing(posed_parent)
+    n_steps = int(round(MAX_RETREAT_M / RETREAT_STEP_M))
+    for pose in (make_pose(None, k * RETREAT_STEP_M * d) @ expert
+                 for k in range(n_steps + 1) for d in directions):
+        child.set_pose(world.client, pose)
+        if world.penetration(child.body_id, parent) <= CLEAR_M:
+            return pose @ invert_pose(scene.child_pose)
+    return expert @ invert_pose(scene.child_pose)  # nothing clears: the success check will say
+
+
+def expert_demonstration(world: World, task: Task, child: PartObject, parent: PartObject,
+                         rng: np.random.Generator) -> tuple[Demonstration, Scene]:
+    """A demonstration of ``task`` on a random scene of ``child`` and ``parent``.
+
+    Its clouds are ``DEMO_POINTS`` surface samples per part at the start poses (the scene is
+    returned so that the caller can check the placement in the simulator).
+    """
+    scene = sample_scene(child, parent, rng)
+    transform = oracle_placement(world, task, scene)
+    posed_parent = parent.transformed(scene.parent_pose)
+    approach = -task.clearing(posed_parent)[0]
+    return Demonstration(
+        child.category, parent.category,
+        child.transformed(scene.child_pose).sample_part_points(DEMO_POINTS, rng),
+        posed_parent.sample_part_points(DEMO_POINTS, rng), transform, tuple(approach),
+        {"expert": True, "task": task.name, "child": dict(child.params),
+         "parent": dict(parent.params)}), scene

@@ -1,0 +1,49 @@
+"""A Markdown report of a benchmark run: how it was made, the summary, what failed."""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from partwarp.bench.runner import BenchConfig, TrialResult, summarize, summary_table
+
+
+def environment() -> dict[str, str]:
+    """Machine and library versions, for the record."""
+    from importlib.metadata import version
+
+    return {"date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+            "machine": f"{platform.machine()}, {os.cpu_count()} CPU cores, "
+                       f"{platform.system()} {platform.release()}",
+            "python": platform.python_version(),
+            **{name: version(name) for name in ("partwarp", "pybullet", "numpy", "scipy")}}
+
+
+def report_markdown(config: BenchConfig, results: Sequence[TrialResult], command: str) -> str:
+    """The report: command, environment, summary table, per-trial CPU time, errors."""
+    env = environment()
+    per_trial = {}
+    for r in results:
+        t = per_trial.setdefault(r.trial, r.timings.get("observe_s", 0.0))
+        per_trial[r.trial] = t + r.timings.get("transfer_s", 0.0) + r.timings.get("check_s", 0.0)
+    errors = sorted({r.error for r in results if r.error})
+    lines = [f"# Simulated benchmark: {config.task}, test objects `{config.test_dist}`", "",
+             f"Command: `{command}`", "",
+             *(f"- {k}: {v}" for k, v in env.items()), "",
+             summary_table(summarize(results, config.rows)), "",
+             f"Time per trial (all rows, one core): median "
+             f"{np.median(list(per_trial.values())):.2f} s over {len(per_trial)} trials.",
+             "", "Configuration: " + ", ".join(f"{k}={v}" for k, v in config.to_dict().items())]
+    if errors:
+        lines += ["", "Errors:", *(f"- `{e}`" for e in errors[:20])]
+    return "\n".join(lines) + "\n"
+
+
+def command_line() -> str:
+    """The command that is running, as typed (program name shortened)."""
+    return " ".join(["partwarp", *sys.argv[1:]])

@@ -1,0 +1,111 @@
+"""The success check of a placement, in three stages with fixed step counts (never wall-clock).
+
+1. No clipping: the child is spawned at its placed pose next to the parent (held as the task
+   says) and the table; at that instant the deepest penetration of any child contact must be at
+   most ``MAX_PENETRATION_M``; after one step the summed normal force on the child must be at
+   most ``MAX_NORMAL_FORCE_N`` (a body placed inside another is pushed out by a force far above
+   its weight, while the expert's bowl resting on a rim needs about its weight).
+2. Holds: the child is released and simulated ``HOLD_STEPS`` (2 s at 240 Hz). It must then
+   touch the parent and touch neither the table nor the floor. "Touch" means a contact point
+   closer than ``TOUCH_M``.
+3. Upside down (R-NDF's interpenetration test): a fresh world without a table; the parent is
+   flipped about a horizontal axis through its bounding-box centre, raised ``FLIP_RAISE_M`` and
+   fixed; the child is spawned at the same pose relative to it and simulated ``HOLD_STEPS``
+   without friction. It must have come off (touch the parent no more): a child that clipped
+   into the parent, or is locked through it, stays. Friction is off because a correctly hung
+   mug rests, upside down, with its cup wall on the flipped peg, which now slopes down by as
+   little as 27 degrees: friction (0.5) would hold it there, and the test is about geometry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from partwarp.bench.tasks import Scene, Task
+from partwarp.geometry import make_pose
+from partwarp.objects.base import PartObject
+from partwarp.sim.world import World
+
+MAX_PENETRATION_M = 0.002
+MAX_NORMAL_FORCE_N = 50.0
+HOLD_STEPS = 480
+TOUCH_M = 0.001
+FLIP_RAISE_M = 0.15
+FAILURES = ("clipping", "contact_force", "fell_off", "touches_table", "touches_floor",
+            "stuck_upside_down")
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Result of :func:`check_placement`: ``failure`` names the first check that failed
+    (one of ``FAILURES``) or is None; the measured values of the stages that ran."""
+
+    success: bool
+    failure: str | None
+    penetration_m: float
+    normal_force_n: float | None = None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarray) -> Outcome:
+    """Run the three checks on ``placement`` (4, 4; child start -> placed) in ``world``.
+
+    The world is reset; afterwards it holds the last stage's bodies.
+    """
+    child_pose = placement @ scene.child_pose
+    world.reset()
+    parent = world.spawn(scene.parent, scene.parent_pose, fixed=True).body_id
+    child = world.spawn(scene.child, child_pose).body_id
+    world.detect()
+    depth = max([-c.distance for c in world.contacts(child)] + [0.0])
+    if depth > MAX_PENETRATION_M:
+        return Outcome(False, "clipping", depth)
+    if not task.parent_fixed:
+        parent = _released(world, scene.parent, scene.parent_pose, parent)
+    world.step(1)
+    force = sum(c.normal_force for c in world.contacts(child))
+    if force > MAX_NORMAL_FORCE_N:
+        return Outcome(False, "contact_force", depth, force)
+    world.step(HOLD_STEPS - 1)
+    failure = None
+    if not _touches(world, child, parent):
+        failure = "fell_off"
+    elif _touches(world, child, world.table):
+        failure = "touches_table"
+    elif _touches(world, child, world.floor):
+        failure = "touches_floor"
+    if failure is None and _stays_upside_down(world, scene, child_pose):
+        failure = "stuck_upside_down"
+    return Outcome(failure is None, failure, depth, force)
+
+
+def _released(world: World, obj: PartObject, pose: np.ndarray, body: int) -> int:
+    """Swap the static parent used for the clipping check for a free one at the same pose."""
+    import pybullet as pb
+
+    pb.removeBody(body, physicsClientId=world.client)
+    return world.spawn(obj, pose).body_id
+
+
+def _touches(world: World, a: int, b: int) -> bool:
+    return any(c.distance < TOUCH_M for c in world.contacts(a, b))
+
+
+def _stays_upside_down(world: World, scene: Scene, child_pose: np.ndarray) -> bool:
+    """R-NDF's test: with the parent flipped, does the child still touch it after the hold?"""
+    vertices = scene.parent.transformed(scene.parent_pose).mesh().vertices
+    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    flip = (make_pose(None, centre + [0.0, 0.0, FLIP_RAISE_M])
+            @ make_pose(np.diag([1.0, -1.0, -1.0])) @ make_pose(None, -centre))
+    world.reset(table=False)
+    parent = world.spawn(scene.parent, flip @ scene.parent_pose, fixed=True).body_id
+    child = world.spawn(scene.child, flip @ child_pose).body_id
+    for body in (parent, child):
+        world.set_friction(body, 0.0)
+    world.step(HOLD_STEPS)
+    return _touches(world, child, parent)
+

@@ -1,0 +1,106 @@
+"""``partwarp bench``: the simulated benchmark (docs/benchmark.md)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+from partwarp.objects.base import PartObject
+
+
+def add_parser(groups: argparse._SubParsersAction) -> None:
+    from partwarp.bench.tasks import TASKS
+    from partwarp.sim.cameras import DEFAULT_RESOLUTION
+
+    parser = groups.add_parser("bench", help="simulated benchmark: methods on identical trials")
+    parser.add_argument("--task", choices=sorted(TASKS), required=True)
+    parser.add_argument("--methods", default="psw,iw", help="comma-separated (default psw,iw)")
+    parser.add_argument("--trials", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--test-dist", default="wide", help="built-in test distribution")
+    parser.add_argument("--train-dist", default="train", help="built-in training distribution")
+    parser.add_argument("--pose", choices=("upright", "any"), default="upright",
+                        help="child start pose: upright, or tilted up to 60 degrees and held")
+    parser.add_argument("--n-train", type=int, default=5, help="training objects per category")
+    parser.add_argument("--train-objects", action="append", default=[], metavar="CATEGORY=DIR",
+                        help="train on the meshes in DIR (one folder per object with a mesh "
+                        "per part, or single meshes split by the category's segmenter)")
+    parser.add_argument("--test-objects", action="append", default=[], metavar="CATEGORY=DIR",
+                        help="draw test objects from DIR (same layout)")
+    parser.add_argument("--up", default="z", help="up axis of the given meshes (default z)")
+    parser.add_argument("--scale", type=float, default=1.0,
+                        help="factor from the given meshes' units to metres")
+    parser.add_argument("--resolution", default="x".join(map(str, DEFAULT_RESOLUTION)),
+                        help="camera image WIDTHxHEIGHT")
+    parser.add_argument("--depth-noise", type=float, default=0.0, help="depth noise std (m)")
+    parser.add_argument("--drop", type=float, default=0.0, help="fraction of points dropped")
+    parser.add_argument("--no-oracle", action="store_true", help="skip the expert's row")
+    parser.add_argument("--out", type=Path, help="per-trial results (JSON lines); an existing "
+                        "file of the same run is resumed")
+    parser.add_argument("--json", type=Path, help="write the summary as JSON")
+    parser.add_argument("--report", type=Path, help="write a Markdown report (command, date, "
+                        "machine, versions, summary)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=_bench)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from partwarp.bench import BenchConfig, prepare, run_benchmark, summarize, summary_table
+
+    train, test = (_load_all(specs, args.up, args.scale)
+                   for specs in (args.train_objects, args.test_objects))
+    width, _, height = args.resolution.partition("x")
+    config = BenchConfig(
+        args.task, tuple(m.strip() for m in args.methods.split(",") if m.strip()), args.trials,
+        args.seed, args.test_dist, args.train_dist, args.pose, args.n_train,
+        (int(width), int(height)), args.depth_noise, args.drop, not args.no_oracle,
+        {f"{k}/{side}": v for side, specs in (("train", args.train_objects),
+                                              ("test", args.test_objects))
+         for k, v in (_split(s) for s in specs)})
+    bench = prepare(config, train, test)
+    results = run_benchmark(bench, args.out, args.workers, progress=not args.quiet)
+    summaries = summarize(results, config.rows)
+    print(summary_table(summaries))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"config": config.to_dict(),
+                                         "summary": [asdict(s) for s in summaries]},
+                                        indent=2) + "\n")
+    if args.report is not None:
+        from partwarp.bench.report import command_line, report_markdown
+
+        args.report.parent.mkdir(parents=True, exist_ok=True)
+        args.report.write_text(report_markdown(config, results, command_line()))
+    return 0
+
+
+def _split(spec: str) -> tuple[str, str]:
+    category, sep, folder = spec.partition("=")
+    if not sep or not category or not folder:
+        raise ValueError(f"expected CATEGORY=DIR, got {spec!r}")
+    return category, folder
+
+
+def _load_all(specs: list[str], up: str, scale: float) -> dict[str, list[PartObject]]:
+    """Category -> objects of every ``CATEGORY=DIR`` spec."""
+    return {category: load_objects(Path(folder), category, up, scale)
+            for category, folder in map(_split, specs)}
+
+
+def load_objects(folder: Path, category: str, up: str = "z",
+                 scale: float = 1.0) -> list[PartObject]:
+    """Every object in ``folder``: sub-folders of part meshes, then single mesh files."""
+    from partwarp.objects.io import MESH_SUFFIXES, import_mesh, load_part_folder
+
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: not a folder of objects")
+    entries = sorted(folder.iterdir())
+    objects = [load_part_folder(p, category, up, scale) for p in entries if p.is_dir()]
+    objects += [import_mesh(p, category, up, scale) for p in entries
+                if p.is_file() and p.suffix.lower() in MESH_SUFFIXES]
+    if not objects:
+        raise ValueError(f"{folder}: no object folders or mesh files")
+    return objects

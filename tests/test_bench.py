@@ -1,0 +1,134 @@
+"""Benchmark claims: the success check accepts the expert's placements and rejects a mug
+pushed through the rack or left in the air; runs are repeatable, resumable, and every task's
+smoke run goes through end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from partwarp.bench import (
+    BenchConfig,
+    check_placement,
+    get_task,
+    oracle_placement,
+    prepare,
+    read_results,
+    run_benchmark,
+    run_trial,
+    sample_scene,
+    summarize,
+)
+from partwarp.geometry import make_pose
+from partwarp.objects import get_family
+from partwarp.sim.world import World
+
+pytest.importorskip("pybullet")
+SMALL_MODELS = {"n_points": 1000, "cpd_points": 200}  # test-size models: fast to train
+
+
+@pytest.fixture(scope="module")
+def world():
+    with World() as w:
+        yield w
+
+
+def _scene(task_name: str, seed: int = 0):
+    task = get_task(task_name)
+    rng = np.random.default_rng([1, seed])
+    return task, sample_scene(get_family(task.child).sample("train", rng),
+                              get_family(task.parent).sample("train", rng), rng)
+
+
+def _shifted(placement: np.ndarray, offset) -> np.ndarray:
+    return make_pose(None, offset) @ placement
+
+
+def _peg_up(scene) -> np.ndarray:
+    rack = scene.parent.transformed(scene.parent_pose)
+    axis = rack.frames["peg_tip"][:3, 3] - rack.frames["peg_base"][:3, 3]
+    axis /= np.linalg.norm(axis)
+    up = np.array([0.0, 0.0, 1.0]) - axis[2] * axis
+    return up / np.linalg.norm(up)
+
+
+def test_the_experts_hung_mug_passes_every_check(world):
+    task, scene = _scene("mug-on-rack")
+    outcome = check_placement(world, task, scene, oracle_placement(world, task, scene))
+    assert outcome.success and outcome.failure is None
+    assert outcome.penetration_m < 1e-3
+
+
+def test_a_mug_placed_through_the_rack_is_clipping(world):
+    task, scene = _scene("mug-on-rack")
+    # raise the hung mug until its cup wall (below the peg) sits on the peg's axis
+    through = _shifted(oracle_placement(world, task, scene), 0.012 * _peg_up(scene))
+    outcome = check_placement(world, task, scene, through)
+    assert not outcome.success and outcome.failure in ("clipping", "contact_force")
+
+
+def test_a_mug_in_the_air_beside_the_peg_falls_off(world):
+    task, scene = _scene("mug-on-rack")
+    rack = scene.parent.transformed(scene.parent_pose)
+    peg = rack.frames["peg_tip"][:3, 3] - rack.frames["peg_base"][:3, 3]
+    beside = np.cross(_peg_up(scene), peg)
+    beside *= 0.12 / np.linalg.norm(beside)
+    outcome = check_placement(world, task, scene,
+                              _shifted(oracle_placement(world, task, scene), beside))
+    # it drops to the table, where it may come to lean on the rack's foot
+    assert not outcome.success and outcome.failure in ("fell_off", "touches_table")
+
+
+def test_the_experts_bowl_rests_on_the_mug_and_one_in_the_air_falls(world):
+    task, scene = _scene("bowl-on-mug")
+    placement = oracle_placement(world, task, scene)
+    assert check_placement(world, task, scene, placement).success
+    aside = check_placement(world, task, scene, _shifted(placement, [0.0, -0.25, 0.05]))
+    assert not aside.success and aside.failure == "fell_off"
+
+
+@pytest.fixture(scope="module", params=["mug-on-rack", "bowl-on-mug"])
+def bench(request):
+    config = BenchConfig(request.param, methods=("psw", "iw"), trials=2, seed=0,
+                         test_dist="train")
+    return prepare(config, **SMALL_MODELS)
+
+
+def test_a_few_trial_smoke_run_writes_resumable_results(tmp_path, bench):
+    config = bench.config
+    out = tmp_path / "trials.jsonl"
+    results = run_benchmark(bench, out, progress=False)
+    assert [(r.trial, r.method) for r in results] == [(t, m) for t in range(2)
+                                                      for m in ("psw", "iw", "oracle")]
+    assert all(r.error is None for r in results), [r.error for r in results]
+    assert all(r.success for r in results if r.method == "oracle")
+    assert all(r.timings["transfer_s"] > 0 for r in results)
+    assert json.loads(out.read_text().splitlines()[0])["config"]["task"] == config.task
+    # a second run finds every trial done and adds nothing
+    assert run_benchmark(bench, out, progress=False) == results
+    assert len(read_results(out, config)) == len(results)
+    rates = {s.method: s for s in summarize(results, config.rows)}
+    assert rates["oracle"].rate == 1.0 and rates["psw"].trials == 2
+
+
+def test_a_trial_depends_only_on_seed_and_index(world, bench):
+    first, again = (run_trial(bench, 1, world, ("iw",))[0] for _ in range(2))
+    assert first.child == again.child and first.parent == again.parent
+    assert (first.success, first.failure, first.confidence) == (again.success, again.failure,
+                                                                again.confidence)
+
+
+def test_a_results_file_of_another_run_is_refused(tmp_path):
+    out = tmp_path / "trials.jsonl"
+    out.write_text(json.dumps({"config": BenchConfig("bowl-on-mug").to_dict()}) + "\n")
+    with pytest.raises(ValueError, match="another configuration"):
+        read_results(out, BenchConfig("mug-on-rack"))
+
+
+def test_the_command_line_rejects_an_object_folder_without_its_category(capsys):
+    from partwarp.cli import main
+
+    assert main(["bench", "--task", "mug-on-rack", "--train-objects", "just_a_folder"]) == 2
+    assert "CATEGORY=DIR" in capsys.readouterr().err
