@@ -29,6 +29,7 @@ import numpy as np
 import trimesh
 from tqdm import tqdm
 
+from partwarp.fileformat import check_header
 from partwarp.geometry import nearest_distances
 from partwarp.objects.base import PartObject
 from partwarp.relations import (
@@ -101,11 +102,7 @@ class CategoryModel:
             meta = json.loads(meta_path.read_text())
         except json.JSONDecodeError as exc:
             raise ModelFileError(f"{meta_path}: not valid JSON ({exc})") from exc
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
-            raise ModelFileError(f"{meta_path}: not a partwarp category model")
-        if not isinstance(meta.get("version"), int) or meta["version"] > FORMAT_VERSION:
-            raise ModelFileError(f"{meta_path}: format version {meta.get('version')!r} is newer "
-                                 f"than this partwarp reads ({FORMAT_VERSION}); upgrade partwarp")
+        check_header(meta, FORMAT_NAME, FORMAT_VERSION, meta_path, ModelFileError)
         names = tuple(meta["parts"])
         parts = {n: ShapeModel.load(folder / f"{n}.npz") for n in names}
         try:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from partwarp.fileformat import check_header
 from partwarp.geometry import check_points, check_pose, invert_pose, make_pose, rotation_angle
 
 FORMAT_NAME = "partwarp.demonstration"
@@ -112,12 +113,7 @@ def read_npz_with_meta(path: str | Path, format_name: str, version: int,
         meta = json.loads(str(arrays.pop("meta")))
     except (KeyError, json.JSONDecodeError) as exc:
         raise error(f"{path}: no readable 'meta' entry; not a {format_name} file") from exc
-    if not isinstance(meta, dict) or meta.get("format") != format_name:
-        raise error(f"{path}: not a {format_name} file (format {meta.get('format')!r})")
-    if not isinstance(meta.get("version"), int) or meta["version"] > version:
-        raise error(f"{path}: format version {meta.get('version')!r} is newer than this "
-                    f"partwarp reads ({version}); upgrade partwarp")
-    return meta, arrays
+    return check_header(meta, format_name, version, path, error), arrays
 
 
 def pose_from_position_quaternion(pose: np.ndarray) -> np.ndarray:

@@ -26,6 +26,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
+from partwarp.fileformat import check_header
 from partwarp.geometry import chamfer, check_points, farthest_point_sampling
 from partwarp.warp.registration import register_nonrigid
 
@@ -126,13 +127,8 @@ class ShapeModel:
             meta = json.loads(str(contents.pop("metadata")))
         except json.JSONDecodeError as exc:
             raise ModelFileError(f"{path}: metadata is not valid JSON ({exc})") from exc
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
-            raise ModelFileError(f"{path}: not a partwarp shape model (format "
-                                 f"{meta.get('format') if isinstance(meta, dict) else meta!r})")
-        version = meta.pop("version", None)
-        if not isinstance(version, int) or version > FORMAT_VERSION:
-            raise ModelFileError(f"{path}: format version {version!r} is newer than this "
-                                 f"partwarp reads ({FORMAT_VERSION}); upgrade partwarp")
+        check_header(meta, FORMAT_NAME, FORMAT_VERSION, path, ModelFileError)
+        del meta["version"]
         missing = [k for k in _ARRAYS if k not in contents]
         if missing:
             raise ModelFileError(f"{path}: missing arrays {missing}")
