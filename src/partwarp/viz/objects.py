@@ -76,8 +76,11 @@ def save_objects_html(objects: Sequence[PartObject], path: str | Path,
                 flatshading=True))
             shown.add(name)
         offset += spacing * (hi[0] - lo[0])
-    fig.update_layout(scene={"aspectmode": "data"}, margin={"l": 0, "r": 0, "t": 30, "b": 0},
-                      title="partwarp objects")
+    # look at the row from the front and a little above, axes hidden: the shapes are the point
+    hidden = {"visible": False}
+    fig.update_layout(scene={"aspectmode": "data", "xaxis": hidden, "yaxis": hidden,
+                             "zaxis": hidden, "camera": {"eye": {"x": 0.0, "y": -1.9, "z": 0.8}}},
+                      margin={"l": 0, "r": 0, "t": 30, "b": 0}, title="partwarp objects")
     path = Path(path)
     fig.write_html(path, include_plotlyjs=True, full_html=True)
     return path
