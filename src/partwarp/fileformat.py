@@ -12,7 +12,11 @@ def check_header(meta: Any, format_name: str, version: int, where: object,
     if not isinstance(meta, dict) or meta.get("format") != format_name:
         found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
         raise error(f"{where}: not a {format_name} file (format {found!r})")
-    if not isinstance(meta.get("version"), int) or meta["version"] > version:
-        raise error(f"{where}: format version {meta.get('version')!r} is newer than this "
-                    f"partwarp reads ({version}); upgrade partwarp")
+    found = meta.get("version")
+    if isinstance(found, int) and found > version:
+        raise error(f"{where}: format version {found} is newer than this partwarp reads "
+                    f"(versions 1..{version}) and not supported; upgrade partwarp")
+    if not isinstance(found, int) or found < 1:
+        raise error(f"{where}: format version {found!r} is not supported (this partwarp reads "
+                    f"versions 1..{version})")
     return meta

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 from tqdm import tqdm
@@ -61,8 +62,6 @@ def _families(args: argparse.Namespace) -> int:
 
 def families_markdown() -> str:
     """A Markdown table per family: parameter, default and the range of every distribution."""
-    import dataclasses
-
     lines = []
     for family in FAMILIES.values():
         dists = list(family.distributions)
@@ -85,9 +84,7 @@ def _sample(args: argparse.Namespace) -> int:
     family = get_family(args.family)
     if args.n <= 0:
         raise ValueError(f"--n must be positive, got {args.n}")
-    if args.dist not in family.distributions:
-        raise ValueError(f"unknown distribution {args.dist!r} for {family.name}; choose from "
-                         f"{sorted(family.distributions)}")
+    family.check_dist(args.dist)
     args.out.mkdir(parents=True, exist_ok=True)
     targets = [args.out / f"{family.name}_{i:03d}" for i in range(args.n)]
     taken = [t for t in targets if t.exists() and any(t.iterdir())]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -120,8 +121,6 @@ def _learn(args: argparse.Namespace) -> int:
 
 
 def _with_info(skill, info: dict):
-    import dataclasses
-
     return dataclasses.replace(skill, info={**skill.info, **info})
 
 

@@ -150,12 +150,16 @@ class Family:
             raise ValueError(f"number of objects must be positive, got {n}")
         return [self.sample(dist, np.random.default_rng([seed, i])) for i in range(n)]
 
-    def _draw(self, dist: str, rng: np.random.Generator, max_tries: int = 200):
+    def check_dist(self, dist: str) -> None:
+        """Raise ValueError unless ``dist`` names one of this family's distributions."""
         if dist not in self.distributions:
             raise ValueError(
                 f"unknown distribution {dist!r} for family {self.name!r}; "
                 f"choose from {sorted(self.distributions)}"
             )
+
+    def _draw(self, dist: str, rng: np.random.Generator, max_tries: int = 200):
+        self.check_dist(dist)
         ranges = self.distributions[dist]
         for _ in range(max_tries):
             params = self.params_type(**{k: r.sample(rng) for k, r in ranges.items()})

@@ -32,6 +32,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from partwarp.fileformat import check_header
 from partwarp.geometry import check_pose
 from partwarp.objects.base import Part, PartObject
 
@@ -388,12 +389,7 @@ def _read_header(file: Path) -> dict[str, Any]:
         header = json.loads(file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{file}: not valid JSON ({exc})") from exc
-    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-        raise ValueError(f"{file}: not a {FORMAT_NAME} file")
-    version = header.get("version")
-    if not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
-        raise ValueError(f"{file}: format version {version!r} is not supported (this partwarp "
-                         f"reads versions 1..{FORMAT_VERSION}; a newer one may have written it)")
+    check_header(header, FORMAT_NAME, FORMAT_VERSION, file)
     expected = {"category": str, "parts": list, "params": dict, "frames": dict, "sizes": dict}
     for key, kind in expected.items():
         if not isinstance(header.get(key), kind):

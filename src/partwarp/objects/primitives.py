@@ -11,6 +11,8 @@ import numpy as np
 import trimesh
 from scipy.spatial import ConvexHull
 
+from partwarp.geometry import frame_from_axis
+
 SECTIONS = 48  # angular resolution of solids of revolution
 TUBE_SIDES = 16  # vertices around a tube's cross-section
 
@@ -198,8 +200,6 @@ def side_handle(wall_x, z_top: float, z_bottom: float, reach: float, thickness: 
     the centre of the hole, z-axis through it), ``top`` and ``bottom`` (the attachments, z-axis
     pointing out of the wall), and the sizes give the hole's width and height.
     """
-    from partwarp.geometry import frame_from_axis
-
     path = superellipse_loop(wall_x, z_top, z_bottom, reach - thickness / 2, squareness, embed)
     mesh, pieces = tube(path, thickness / 2)
     zc = 0.5 * (z_top + z_bottom)
