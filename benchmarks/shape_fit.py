@@ -7,7 +7,7 @@ train on 5 ``train`` objects, then fit ``--n-test`` unseen objects from each of 
 ``wide`` distributions, each placed in a random upright pose and, separately, a random pose, and
 seen (a) as a single-view partial cloud from the virtual depth camera (1 mm depth noise) and
 (b) as a complete noise-free cloud (2000 uniform surface samples). Partial views are fitted with
-the camera position as ``FitOptions.viewpoint`` (the free-space term); complete clouds without.
+the camera position as ``FitOptions.viewpoints`` (the free-space term); complete clouds without.
 
 Errors, per fit:
 - ``chamfer``: two-sided surface Chamfer (mm) between the fitted warped mesh and the true mesh
@@ -140,7 +140,7 @@ def _test_object(job: tuple[str, str, int]) -> list[dict]:
                     continue
                 fit_seed = int(rng.integers(2**31))
                 # the camera position is known for a partial view (free-space term)
-                options = FitOptions(viewpoint=cam.position if view == "partial" else None)
+                options = FitOptions(viewpoints=(tuple(cam.position),) if view == "partial" else ())
                 fit = fit_shape(model, cloud, mode, rng=fit_seed, options=options)
                 if index == 0:  # memory of one fit, measured apart from the timed fit
                     tracemalloc.start()
@@ -180,7 +180,7 @@ def _timing(args: argparse.Namespace) -> list[str]:
                 moved = obj.transformed(pose)
                 cloud = observe({k: p.mesh for k, p in moved.parts.items()}, cam, rng)[case]
                 if len(cloud) >= 10:
-                    fits.append((cloud, FitOptions(viewpoint=cam.position)))
+                    fits.append((cloud, FitOptions(viewpoints=(tuple(cam.position),))))
             times = np.array([[fit_shape(models[case], c, mode, rng=0, options=o).time_s
                                for c, o in fits] for _ in range(args.timing_repeats)])
             lines.append(f"| mug/{case} | {mode} | {len(fits)} | "

@@ -66,7 +66,7 @@ def test_a_mug_placed_through_the_rack_is_clipping(world):
     # raise the hung mug until its cup wall (below the peg) sits on the peg's axis
     through = _shifted(oracle_placement(world, task, scene), 0.012 * _peg_up(scene))
     outcome = check_placement(world, task, scene, through)
-    assert not outcome.success and outcome.failure in ("clipping", "contact_force")
+    assert not outcome.success and outcome.failure == "clipping"
 
 
 def test_a_mug_in_the_air_beside_the_peg_falls_off(world):

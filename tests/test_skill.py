@@ -27,6 +27,7 @@ from partwarp.skill import (
     load_rndf,
     transfer,
 )
+from partwarp.skill.placement import RESTING_M, free_travel, settle
 
 
 def _pose(yaw: float, x: float, y: float) -> np.ndarray:
@@ -87,6 +88,36 @@ def test_bowl_rests_centred_on_the_rim():
     below = placed[placed[:, 2] < rim[2]]
     assert len(below) > 0  # it sits in the rim, not hovering over it
     assert np.linalg.norm(below[:, :2] - rim[:2], axis=1).max() < mug.sizes["rim_radius"] + 1e-3
+
+
+def _box_points(centre, half, n: int = 4000) -> np.ndarray:
+    import trimesh
+
+    return trimesh.creation.box(extents=2 * np.asarray(half)).sample(n, seed=0) + centre
+
+
+def test_settle_stops_a_sunk_child_at_first_contact_and_leaves_a_clear_way_alone():
+    parent = _box_points([0.0, 0.0, 0.05], [0.05, 0.05, 0.05])  # top face at z = 0.1
+    sunk = _box_points([0.0, 0.0, 0.11], [0.03, 0.03, 0.02])  # bottom 1 cm into the parent
+    placement = make_pose(None, [0.0, 0.0, 0.0])
+    settled, stop = settle(placement, sunk, parent, np.array([0.0, 0.0, -1.0]))
+    assert stop == pytest.approx(0.01, abs=0.002) and settled[2, 3] == pytest.approx(stop)
+    beside = sunk + [0.2, 0.0, 0.0]  # nothing in its way
+    assert settle(placement, beside, parent, np.array([0.0, 0.0, -1.0]))[1] == 0.0
+    # parent points behind the child are not in its way: lifting off, it is free
+    above = sunk + [0.0, 0.0, 0.02]
+    assert free_travel(above, parent, np.array([0.0, 0.0, 1.0]), 0.03) == 0.03
+
+
+def test_a_hung_mug_does_not_settle_and_a_set_down_bowl_does(skills):
+    assert not skills["psw"].settle and not skills["iw"].settle  # it could slide on the peg
+    bowl = get_family("bowl").sample("train", np.random.default_rng(0))
+    mug = get_family("mug").sample("train", np.random.default_rng(1))
+    d = bowl_on_mug(bowl, mug, _pose(0.0, 0.0, -0.3), _pose(1.0, 0.2, 0.1),
+                    np.random.default_rng(0))
+    final = transform_points(d.transform, np.concatenate(list(d.child.values())))
+    parent = np.concatenate(list(d.parent.values()))
+    assert free_travel(final, parent, np.asarray(d.approach), 0.03) <= RESTING_M
 
 
 def test_pairs_without_contact_are_recorded_and_skipped(skills):

@@ -89,10 +89,30 @@ def test_a_train_cup_seen_from_one_side_is_reconstructed_within_2_5_mm():
                            width=1280, height=960)  # the benchmark's camera
         cloud = observe({"cup": truth}, cam, rng)["cup"]
         fit = fit_shape(model, cloud, "upright", rng=0,
-                        options=FitOptions(viewpoint=cam.position))
+                        options=FitOptions(viewpoints=(tuple(cam.position),)))
         errors.append(surface_chamfer(fit.mesh(model), truth, rng))
     # measured 0.8-1.9 mm (from the complete noise-free cloud: 0.5-0.9 mm)
     assert max(errors) < 2.5e-3, errors
+
+
+def test_free_tilt_fits_a_peg_steeper_than_any_in_training():
+    racks = get_family("rack")
+    train = [r.parts["branch"].mesh for r in racks.sample_many("train", 5, 0)]  # 25-35 degrees
+    model = train_shape_model(train, np.random.default_rng(0), n_points=800, cpd_points=150)
+    steep = racks.sample("narrow", np.random.default_rng(1))  # 50-65 degrees
+    cloud = steep.parts["branch"].mesh.sample(1000, seed=0)
+    held, tilted = (fit_shape(model, cloud, "upright", rng=0,
+                              options=FitOptions(free_tilt=free)) for free in (False, True))
+    true_axis = steep.frames["peg_tip"][:3, 3] - steep.frames["peg_base"][:3, 3]
+    errors = [np.degrees(np.arccos(abs(_peg_axis(f.points(model)) @ true_axis)
+                                   / np.linalg.norm(true_axis))) for f in (held, tilted)]
+    assert errors[1] < 3.0 and errors[1] < errors[0] / 2, errors
+    assert tilted.chamfer_m < held.chamfer_m
+
+
+def _peg_axis(points: np.ndarray) -> np.ndarray:
+    """Unit main axis of a peg's points."""
+    return np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][0]
 
 
 def test_bad_clouds(data):
@@ -111,5 +131,5 @@ def test_bad_clouds(data):
         fit_shape(model, np.ones((50, 3)), mode="sideways")
     rng = np.random.default_rng(0)
     from_points = train_shape_model([rng.normal(size=(60, 3)) * 0.05 for _ in range(2)], rng)
-    with pytest.raises(ValueError, match="viewpoint needs outward normals"):
-        fit_shape(from_points, np.ones((50, 3)), options=FitOptions(viewpoint=(1.0, 0.0, 0.0)))
+    with pytest.raises(ValueError, match="viewpoints needs outward normals"):
+        fit_shape(from_points, np.ones((50, 3)), options=FitOptions(viewpoints=((1.0, 0.0, 0.0),)))

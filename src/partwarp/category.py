@@ -9,10 +9,10 @@ fits an observed, segmented cloud in one of three variants, the paper's ablation
 - ``parts``: every part on its own (no relational labels);
 - ``whole``: one model of the whole object (interaction warping's representation).
 
-Saved as a folder: ``category.json`` (format ``partwarp.category``, version 1, parts, adjacency,
-label rule), ``<part>.npz`` and ``whole.npz`` shape models, ``labels.npz`` (``<part>/<key>``:
-(N,) int8 labels of that model's points, key a partner part or ``height``; ``whole/part``: index
-of the part each whole-model point belongs to).
+Saved as a folder: ``category.json`` (format ``partwarp.category``, version 2, parts, adjacency,
+label rule, thresholds, tilting parts), ``<part>.npz`` and ``whole.npz`` shape models,
+``labels.npz`` (``<part>/<key>``: (N,) int8 labels of that model's points, key a partner part or
+``height``; ``whole/part``: index of the part each whole-model point belongs to).
 """
 
 from __future__ import annotations
@@ -42,11 +42,13 @@ from partwarp.relations import (
 from partwarp.warp import Fit, FitOptions, ModelFileError, ShapeModel, fit_shape, train_shape_model
 
 FORMAT_NAME = "partwarp.category"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: tilting parts
 WHOLE = "whole"
 Variant = Literal["labels", "parts", "whole"]
 VARIANTS: tuple[Variant, ...] = ("labels", "parts", "whole")
 _DENSE = 5000  # surface samples per part for adjacency and labels at training time
+ELONGATED = 0.5  # second / first singular value of a part's points below this: it has an axis
+TILT_SPREAD_DEG = 5.0  # axes of a part this far apart across training objects: it tilts
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,7 +59,8 @@ class CategoryModel:
     part (near it or not) or ``"height"``; ``thresholds[part][key]``: the calibrated near
     distance / height above the base (metres, :func:`partwarp.relations.part_thresholds`)
     that label observations when ``rule.calibrated``; ``whole_parts``: (N_whole,) index into
-    ``part_names`` of the part each whole-model point came from.
+    ``part_names`` of the part each whole-model point came from; ``tilting``: the parts whose
+    tilt varies between objects, fitted with ``FitOptions.free_tilt`` upright.
     """
 
     category: str
@@ -69,6 +72,7 @@ class CategoryModel:
     whole_parts: np.ndarray
     thresholds: Mapping[str, Mapping[str, float]]
     rule: LabelRule = field(default_factory=LabelRule)
+    tilting: tuple[str, ...] = ()
 
     def save(self, folder: str | Path, overwrite: bool = False) -> Path:
         """Write the category folder; refuses to replace existing model files unless asked."""
@@ -87,7 +91,8 @@ class CategoryModel:
         np.savez_compressed(folder / "labels.npz", **arrays, **{f"{WHOLE}/part": self.whole_parts})
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "category": self.category,
                 "parts": list(self.part_names), "adjacency": [list(p) for p in self.adjacency],
-                "label_rule": dataclasses.asdict(self.rule), "thresholds": self.thresholds}
+                "label_rule": dataclasses.asdict(self.rule), "thresholds": self.thresholds,
+                "tilting_parts": list(self.tilting)}
         (folder / "category.json").write_text(json.dumps(meta, indent=2) + "\n")  # last: complete
         return folder
 
@@ -121,7 +126,8 @@ class CategoryModel:
                     raise ModelFileError(f"{folder}: labels {part}/{key} do not match the model")
         return cls(meta["category"], names, parts, tuple(tuple(p) for p in meta["adjacency"]),
                    labels, ShapeModel.load(folder / f"{WHOLE}.npz"), stored[f"{WHOLE}/part"],
-                   meta["thresholds"], LabelRule(**meta["label_rule"]))
+                   meta["thresholds"], LabelRule(**meta["label_rule"]),
+                   tuple(meta["tilting_parts"]))
 
 
 def train_category(objects: Sequence[PartObject], rng: np.random.Generator,
@@ -168,7 +174,26 @@ def train_category(objects: Sequence[PartObject], rng: np.random.Generator,
     source = dense[whole.metadata["canonical_index"]]
     whole_parts = np.argmin([nearest_distances(whole.points, source[n]) for n in names], axis=0)
     return CategoryModel(objects[0].category, names, models, adjacency, labels, whole,
-                         whole_parts.astype(np.int8), thresholds, rule)
+                         whole_parts.astype(np.int8), thresholds, rule, _tilting(dense, names))
+
+
+def _tilting(dense: Sequence[Mapping[str, np.ndarray]], names: Sequence[str]) -> tuple[str, ...]:
+    """The elongated parts whose axis direction differs by more than ``TILT_SPREAD_DEG``
+    between training objects (a rack's peg, a spout; not a mug's handle or a trunk)."""
+    tilting = []
+    for name in names:
+        axes = []
+        for clouds in dense:
+            _, sv, vt = np.linalg.svd(clouds[name] - clouds[name].mean(axis=0),
+                                      full_matrices=False)
+            if sv[1] >= ELONGATED * sv[0]:
+                break  # no clear axis on this object: nothing to tilt
+            axes.append(vt[0])
+        else:
+            cosines = np.abs(np.stack(axes) @ np.stack(axes).T).clip(max=1.0)
+            if np.degrees(np.arccos(cosines.min())) > TILT_SPREAD_DEG:
+                tilting.append(name)
+    return tuple(tilting)
 
 
 @dataclass(frozen=True)
@@ -208,6 +233,10 @@ def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
     A part whose cloud is absent or has fewer than ``min_points`` points is reported in
     ``missing``; its relations are left out of its neighbours' objectives. The height label is
     only used upright (in any pose the world z says nothing about the object's z).
+    Upright, the category's tilting parts (``CategoryModel.tilting``: a peg, a spout) are fitted
+    with ``FitOptions.free_tilt``: their tilt varies between objects more than 5 training
+    examples can warp (a rack's peg is 25-35 degrees steep in training, 10-60 degrees on
+    ``wide`` racks).
     """
     start = time.perf_counter()
     if variant not in VARIANTS:
@@ -217,6 +246,8 @@ def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
         raise ValueError(f"{model.category} has no part(s) {unknown}; its parts are "
                          f"{list(model.part_names)}")
     rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    options = options or FitOptions()
+    tilted = dataclasses.replace(options, free_tilt=mode == "upright")
     observed = {n: np.asarray(c, dtype=np.float64) for n, c in clouds.items()
                 if c is not None and len(c) >= min_points}
     missing = tuple(n for n in model.part_names if n not in observed)
@@ -240,7 +271,8 @@ def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
             if observed_sets:
                 obs_labels = list(observed_sets.values())
                 model_labels = [model.labels[name][k] for k in observed_sets]
-        fits[name] = fit_shape(model.parts[name], observed[name], mode, rng, options,
+        fits[name] = fit_shape(model.parts[name], observed[name], mode, rng,
+                               tilted if name in model.tilting else options,
                                observed_labels=obs_labels, model_labels=model_labels)
     return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
 

@@ -6,11 +6,15 @@ from partwarp.bench.runner import (
     Bench,
     BenchConfig,
     MethodSummary,
+    RowDetails,
+    Trainer,
+    TrialDetails,
     TrialResult,
     prepare,
     read_results,
     run_benchmark,
     run_trial,
+    run_trial_details,
     summarize,
     summary_table,
 )
@@ -18,6 +22,7 @@ from partwarp.bench.success import FAILURES, Outcome, check_placement
 from partwarp.bench.tasks import TASKS, Scene, Task, get_task, sample_scene
 
 __all__ = ["FAILURES", "ORACLE", "TASKS", "Bench", "BenchConfig", "MethodSummary", "Outcome",
-           "Scene", "Task", "TrialResult", "check_placement", "expert_demonstration",
-           "get_task", "oracle_placement", "prepare", "read_results", "run_benchmark",
-           "run_trial", "sample_scene", "summarize", "summary_table"]
+           "RowDetails", "Scene", "Task", "Trainer", "TrialDetails", "TrialResult",
+           "check_placement", "expert_demonstration", "get_task", "oracle_placement", "prepare",
+           "read_results", "run_benchmark", "run_trial", "run_trial_details", "sample_scene",
+           "summarize", "summary_table"]

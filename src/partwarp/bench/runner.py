@@ -2,11 +2,12 @@
 
 :func:`prepare` trains the category models on ``n_train`` objects per category, makes the one
 expert demonstration (on the first training pair; checked in the simulator) and learns one skill
-per method. :func:`run_trial` draws trial ``i``'s test objects and poses from
+per method. :func:`run_trial_details` draws trial ``i``'s test objects and poses from
 ``default_rng([seed, i])``, observes the scene once with the simulated cameras and gives the
 same clouds to every method (each method's fit rng is ``[seed, i, crc32(method)]``), so a trial
-depends only on the seed and its index. The oracle row is the expert's placement on the test
-objects (:func:`partwarp.bench.expert.oracle_placement`).
+depends only on the seed and its index; it keeps everything the trial made (scene, clouds,
+transfers, outcomes), :func:`run_trial` only the :class:`TrialResult` per row. The oracle row is
+the expert's placement on the test objects (:func:`partwarp.bench.expert.oracle_placement`).
 
 Results file (JSON lines): a first line ``{"config": {...}}``, then one :class:`TrialResult`
 per (trial, method) as trials finish, in any order. :func:`run_benchmark` skips the
@@ -24,7 +25,7 @@ import time
 import traceback
 import zlib
 from collections import Counter
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,14 +33,14 @@ from typing import Any
 import numpy as np
 
 from partwarp.bench.expert import expert_demonstration, oracle_placement
-from partwarp.bench.success import check_placement
-from partwarp.bench.tasks import PoseMode, Task, get_task, sample_scene
-from partwarp.category import train_category
+from partwarp.bench.success import Outcome, check_placement
+from partwarp.bench.tasks import PoseMode, Scene, Task, get_task, sample_scene
+from partwarp.category import CategoryModel, train_category
 from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
 from partwarp.sim.cameras import DEFAULT_RESOLUTION, observe, rndf_cameras
 from partwarp.sim.world import World
-from partwarp.skill import METHODS, Skill, learn_skill, transfer
+from partwarp.skill import METHODS, Demonstration, Skill, Transfer, learn_skill, transfer
 
 ORACLE = "oracle"
 
@@ -107,6 +108,14 @@ class TrialResult:
     penetration_m: float | None = None
     normal_force_n: float | None = None
     confidence: float | None = None
+    paper_failure: str | None = None
+    settled_m: float | None = None
+
+    @property
+    def paper_success(self) -> bool:
+        """Success with clipping judged by the contact force alone, as the paper does
+        (:mod:`partwarp.bench.success`)."""
+        return self.error is None and self.paper_failure is None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -115,22 +124,34 @@ class TrialResult:
 @dataclass(frozen=True, eq=False)
 class Bench:
     """Everything a worker needs: the config, test objects given by the user (category ->
-    objects; built-in families are sampled instead) and one skill per method."""
+    objects; built-in families are sampled instead) and one skill per method; also the
+    demonstration the skills were learned from and its scene (for reports)."""
 
     config: BenchConfig
     task: Task
     skills: Mapping[str, Skill]
     test_objects: Mapping[str, Sequence[PartObject]] = field(default_factory=dict)
+    demo: Demonstration | None = None
+    demo_scene: Scene | None = None
+
+
+Trainer = Callable[..., CategoryModel]
+"""Makes a category model: ``trainer(objects, rng, **train_options)``, like
+:func:`partwarp.category.train_category`."""
 
 
 def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject]] | None = None,
             test_objects: Mapping[str, Sequence[PartObject]] | None = None,
-            world: World | None = None, **train_options: Any) -> Bench:
+            world: World | None = None, trainer: Trainer = train_category,
+            **train_options: Any) -> Bench:
     """Train models, make and check the demonstration, learn a skill per method.
 
     ``train_objects``: category -> objects replacing the built-in ``train_dist`` sample (the
-    first ``n_train`` are used); ``train_options`` go to :func:`partwarp.category.train_category`.
-    Raises RuntimeError if the expert's demonstration fails the success check.
+    first ``n_train`` are used); ``trainer`` makes each category model, child first, from the
+    run's rng (which the demonstration then goes on drawing from), with ``train_options``
+    (default :func:`partwarp.category.train_category`; :class:`partwarp.demo.ModelCache`
+    reads them from disk instead). Raises RuntimeError if the expert's demonstration fails the
+    success check.
     """
     task = get_task(config.task)
     rng = np.random.default_rng(config.seed)
@@ -138,7 +159,7 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     objects = {c: list(given[c][:config.n_train]) if c in given
                else get_family(c).sample_many(config.train_dist, config.n_train, config.seed)
                for c in (task.child, task.parent)}
-    models = {c: train_category(objs, rng, **train_options) for c, objs in objects.items()}
+    models = {c: trainer(objs, rng, **train_options) for c, objs in objects.items()}
     child, parent = _demo_objects(task, objects, config)
     own_world = world is None
     world = World() if own_world else world
@@ -154,7 +175,7 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     skills = {m: learn_skill(demo, models[task.child], models[task.parent], method=m,
                              rng=np.random.default_rng([config.seed, _key(m)]),
                              mode=config.pose_mode) for m in config.methods}
-    return Bench(config, task, skills, dict(test_objects or {}))
+    return Bench(config, task, skills, dict(test_objects or {}), demo, scene)
 
 
 def _demo_objects(task: Task, objects: Mapping[str, Sequence[PartObject]],
@@ -193,9 +214,45 @@ def _draw_pair(bench: Bench, rng: np.random.Generator, tries: int = 100
     raise RuntimeError(f"no solvable {task.name} pair in {tries} draws")
 
 
+@dataclass(frozen=True, eq=False)
+class RowDetails:
+    """One row of a trial in full: its result; the placement (4, 4; child start -> placed;
+    None if the row raised before it had one); the method's transfer (None for the oracle or
+    when it raised); the success check's outcome (None when the row raised)."""
+
+    result: TrialResult
+    placement: np.ndarray | None = None
+    transfer: Transfer | None = None
+    outcome: Outcome | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class TrialDetails:
+    """Everything one trial made: its scene, the observed clouds every method got (part ->
+    (n, 3) world points, at the start poses) and row name -> :class:`RowDetails`."""
+
+    index: int
+    scene: Scene
+    child_clouds: Mapping[str, np.ndarray]
+    parent_clouds: Mapping[str, np.ndarray]
+    rows: Mapping[str, RowDetails]
+
+    @property
+    def results(self) -> list[TrialResult]:
+        """The rows' results, in row order."""
+        return [row.result for row in self.rows.values()]
+
+
 def run_trial(bench: Bench, index: int, world: World,
               rows: Sequence[str] | None = None) -> list[TrialResult]:
     """Trial ``index``: one result per row (method or oracle) in ``rows`` (default all)."""
+    return run_trial_details(bench, index, world, rows).results
+
+
+def run_trial_details(bench: Bench, index: int, world: World,
+                      rows: Sequence[str] | None = None) -> TrialDetails:
+    """Trial ``index`` with everything it made, rows (methods or oracle) in ``rows`` (default
+    all); the results are those of :func:`run_trial`."""
     config, task = bench.config, bench.task
     rows = config.rows if rows is None else rows
     rng = np.random.default_rng([config.seed, index])
@@ -208,10 +265,10 @@ def run_trial(bench: Bench, index: int, world: World,
     child_clouds, parent_clouds = observe(world, rndf_cameras(config.resolution), bodies, rng,
                                           config.depth_noise_m, config.drop)
     observe_s = time.perf_counter() - start
-    results = []
+    details = {}
     for row in rows:
         timings: dict[str, float] = {"observe_s": observe_s}
-        confidence = None
+        moved = placement = outcome = None
         try:
             start = time.perf_counter()
             if row == ORACLE:
@@ -221,19 +278,23 @@ def run_trial(bench: Bench, index: int, world: World,
             else:
                 moved = transfer(bench.skills[row], child_clouds, parent_clouds,
                                  np.random.default_rng([config.seed, index, _key(row)]))
-                placement, confidence = moved.placement, moved.confidence
+                placement = moved.placement
             timings["transfer_s"] = time.perf_counter() - start
             start = time.perf_counter()
             outcome = check_placement(world, task, scene, placement)
             timings["check_s"] = time.perf_counter() - start
         except Exception as exc:  # a failed transfer is a failed trial, recorded, not a crash
-            results.append(TrialResult(index, row, False, "error", _describe(exc), timings,
-                                       dict(child.params), dict(parent.params)))
-            continue
-        results.append(TrialResult(index, row, outcome.success, outcome.failure, None, timings,
-                                   dict(child.params), dict(parent.params),
-                                   outcome.penetration_m, outcome.normal_force_n, confidence))
-    return results
+            result = TrialResult(index, row, False, "error", _describe(exc), timings,
+                                 dict(child.params), dict(parent.params))
+        else:
+            result = TrialResult(index, row, outcome.success, outcome.failure, None, timings,
+                                 dict(child.params), dict(parent.params), outcome.penetration_m,
+                                 outcome.normal_force_n,
+                                 None if moved is None else moved.confidence,
+                                 outcome.paper_failure,
+                                 None if moved is None else moved.settled_m)
+        details[row] = RowDetails(result, placement, moved, outcome)
+    return TrialDetails(index, scene, child_clouds, parent_clouds, details)
 
 
 def _describe(exc: Exception) -> str:
@@ -325,9 +386,11 @@ def read_results(path: str | Path, config: BenchConfig | None = None) -> list[Tr
 @dataclass(frozen=True)
 class MethodSummary:
     """Success statistics of one row: ``rate`` +- ``standard_error`` (binomial), median
-    transfer time (s) over trials without error, failure reason -> count, and
+    transfer time (s) over trials without error, failure reason -> count,
     ``rate_solvable``: the success rate on the trials where the oracle succeeded (None
-    without an oracle row), which sets geometrically impossible object pairs aside."""
+    without an oracle row), which sets geometrically impossible object pairs aside, and
+    ``paper_rate``: the success rate with clipping judged as the paper does (by the contact
+    force alone, :mod:`partwarp.bench.success`)."""
 
     method: str
     trials: int
@@ -337,6 +400,7 @@ class MethodSummary:
     median_transfer_s: float | None
     failures: Mapping[str, int]
     rate_solvable: float | None = None
+    paper_rate: float | None = None
 
 
 def summarize(results: Sequence[TrialResult], rows: Sequence[str]) -> list[MethodSummary]:
@@ -354,18 +418,21 @@ def summarize(results: Sequence[TrialResult], rows: Sequence[str]) -> list[Metho
             row, n, k, rate, math.sqrt(rate * (1 - rate) / n) if n else math.nan,
             float(np.median(times)) if times else None,
             dict(Counter(r.failure for r in mine if r.failure).most_common()),
-            float(np.mean(on_solved)) if has_oracle and on_solved else None))
+            float(np.mean(on_solved)) if has_oracle and on_solved else None,
+            float(np.mean([r.paper_success for r in mine])) if n else None))
     return summaries
 
 
 def summary_table(summaries: Sequence[MethodSummary]) -> str:
     """A Markdown table of the summaries."""
     lines = ["| method | trials | success | success where the oracle succeeds | "
-             "median transfer (s) | failures |", "|---|---|---|---|---|---|"]
+             "success by the paper's check | median transfer (s) | failures |",
+             "|---|---|---|---|---|---|---|"]
     for s in summaries:
         time_s = "-" if s.median_transfer_s is None else f"{s.median_transfer_s:.2f}"
         failures = ", ".join(f"{k} {v}" for k, v in s.failures.items()) or "-"
         solvable = "-" if s.rate_solvable is None else f"{s.rate_solvable:.3f}"
+        paper = "-" if s.paper_rate is None else f"{s.paper_rate:.3f}"
         lines.append(f"| {s.method} | {s.trials} | {s.rate:.3f} +- {s.standard_error:.3f} | "
-                     f"{solvable} | {time_s} | {failures} |")
+                     f"{solvable} | {paper} | {time_s} | {failures} |")
     return "\n".join(lines)

@@ -2,9 +2,12 @@
 
 1. No clipping: the child is spawned at its placed pose next to the parent (held as the task
    says) and the table; at that instant the deepest penetration of any child contact must be at
-   most ``MAX_PENETRATION_M``; after one step the summed normal force on the child must be at
-   most ``MAX_NORMAL_FORCE_N`` (a body placed inside another is pushed out by a force far above
-   its weight, while the expert's bowl resting on a rim needs about its weight).
+   most ``MAX_PENETRATION_M``, and after one step the summed normal force on the child must be
+   at most ``MAX_NORMAL_FORCE_N`` (a body placed inside another is pushed out by a force far
+   above its weight, while the expert's bowl resting on a rim needs about its weight). The
+   paper measures clipping by the force alone; for a light child that lets deep overlaps pass
+   (a 70 g mug raised 12 mm into the peg overlaps it by 10 mm and is pushed out with 4.6 N), so
+   ``Outcome.paper_success`` gives that count next to ours, for comparison with its numbers.
 2. Holds: the child is released and simulated ``HOLD_STEPS`` (2 s at 240 Hz). It must then
    touch the parent and touch neither the table nor the floor. "Touch" means a contact point
    closer than ``TOUCH_M``.
@@ -33,19 +36,25 @@ MAX_NORMAL_FORCE_N = 50.0
 HOLD_STEPS = 480
 TOUCH_M = 0.001
 FLIP_RAISE_M = 0.15
-FAILURES = ("clipping", "contact_force", "fell_off", "touches_table", "touches_floor",
-            "stuck_upside_down")
+FAILURES = ("clipping", "fell_off", "touches_table", "touches_floor", "stuck_upside_down")
+PAPER_FAILURES = ("contact_force", *FAILURES[1:])  # clipping as the paper measures it
 
 
 @dataclass(frozen=True)
 class Outcome:
     """Result of :func:`check_placement`: ``failure`` names the first check that failed
-    (one of ``FAILURES``) or is None; the measured values of the stages that ran."""
+    (one of ``FAILURES``) or is None; ``paper_failure`` the same with clipping judged by the
+    normal force alone (one of ``PAPER_FAILURES``); the measured penetration and force."""
 
     success: bool
     failure: str | None
     penetration_m: float
-    normal_force_n: float | None = None
+    normal_force_n: float
+    paper_failure: str | None
+
+    @property
+    def paper_success(self) -> bool:
+        return self.paper_failure is None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -54,22 +63,20 @@ class Outcome:
 def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarray) -> Outcome:
     """Run the three checks on ``placement`` (4, 4; child start -> placed) in ``world``.
 
-    The world is reset; afterwards it holds the last stage's bodies.
+    A placement whose penetration fails goes through the other stages too, for
+    ``paper_failure``. The world is reset; afterwards it holds the last stage's bodies.
     """
     child_pose = placement @ scene.child_pose
     world.reset()
     parent = world.spawn(scene.parent, scene.parent_pose, fixed=True).body_id
     child = world.spawn(scene.child, child_pose).body_id
-    world.detect()
-    depth = max([-c.distance for c in world.contacts(child)] + [0.0])
-    if depth > MAX_PENETRATION_M:
-        return Outcome(False, "clipping", depth)
+    depth = world.penetration(child)
     if not task.parent_fixed:
         parent = _released(world, scene.parent, scene.parent_pose, parent)
     world.step(1)
     force = sum(c.normal_force for c in world.contacts(child))
     if force > MAX_NORMAL_FORCE_N:
-        return Outcome(False, "contact_force", depth, force)
+        return Outcome(False, "clipping", depth, force, "contact_force")
     world.step(HOLD_STEPS - 1)
     failure = None
     if not _touches(world, child, parent):
@@ -80,7 +87,8 @@ def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarra
         failure = "touches_floor"
     if failure is None and _stays_upside_down(world, scene, child_pose):
         failure = "stuck_upside_down"
-    return Outcome(failure is None, failure, depth, force)
+    ours = "clipping" if depth > MAX_PENETRATION_M else failure
+    return Outcome(ours is None, ours, depth, force, failure)
 
 
 def _released(world: World, obj: PartObject, pose: np.ndarray, body: int) -> int:

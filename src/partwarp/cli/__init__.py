@@ -9,7 +9,7 @@ from partwarp import __version__
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from partwarp.cli import bench, models, objects, skill
+    from partwarp.cli import bench, demo, models, objects, skill
 
     parser = argparse.ArgumentParser(
         prog="partwarp",
@@ -20,6 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     models.add_parser(groups)
     bench.add_parser(groups)
     skill.add_parser(groups)
+    demo.add_parser(groups)
     return parser
 
 

@@ -163,7 +163,8 @@ def _transfer(args: argparse.Namespace) -> int:
               "missing": {"child": list(result.child_fit.missing),
                           "parent": list(result.parent_fit.missing)},
               "confidence": result.confidence, "residual_m": result.residual_m,
-              "fit_costs": dict(result.fit_costs), "timings_s": dict(result.timings)}
+              "settled_m": result.settled_m, "fit_costs": dict(result.fit_costs),
+              "timings_s": dict(result.timings)}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(record, indent=2) + "\n")
     unused = [f"{c}-{p}" for c, p in skill.relations if (c, p) not in result.relations]

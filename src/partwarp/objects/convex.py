@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from partwarp.cache import cache_root
+
 CACHE_VERSION = 1  # bump when the stored content changes meaning
 
 DEFAULT_OPTIONS: dict[str, Any] = {
@@ -39,9 +41,9 @@ remeshes non-manifold input first, which real (e.g. ShapeNet) meshes need."""
 
 
 def default_cache_dir() -> Path:
-    """``$PARTWARP_CACHE/convex`` if that variable is set, else ``~/.cache/partwarp/convex``."""
-    root = os.environ.get("PARTWARP_CACHE")
-    return (Path(root) if root else Path.home() / ".cache" / "partwarp") / "convex"
+    """``convex`` under :func:`partwarp.cache.cache_root` (``$PARTWARP_CACHE``,
+    ``$XDG_CACHE_HOME/partwarp`` or ``~/.cache/partwarp``)."""
+    return cache_root() / "convex"
 
 
 def convex_pieces(mesh: trimesh.Trimesh, cache_dir: str | Path | None = None,

@@ -7,6 +7,7 @@ from partwarp.skill.placement import CONFIDENCE_SCALE_M, pose_distance
 from partwarp.skill.transfer import (
     METHODS,
     Method,
+    Observation,
     Skill,
     SkillFileError,
     Transfer,
@@ -15,6 +16,6 @@ from partwarp.skill.transfer import (
 )
 
 __all__ = ["CONFIDENCE_SCALE_M", "DELTA_M", "K_ANCHORS", "MAX_POINTS", "METHODS",
-           "Demonstration", "DemonstrationFileError", "InteractionPoints", "Method", "Skill",
-           "SkillFileError", "Transfer", "bowl_on_mug", "hang_mug", "learn_skill",
-           "load_rndf", "pose_distance", "transfer"]
+           "Demonstration", "DemonstrationFileError", "InteractionPoints", "Method",
+           "Observation", "Skill", "SkillFileError", "Transfer", "bowl_on_mug", "hang_mug",
+           "learn_skill", "load_rndf", "pose_distance", "transfer"]

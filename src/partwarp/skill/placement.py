@@ -6,6 +6,14 @@ start cloud is then fitted to the target by trimmed ICP whose correspondences re
 identity: an observed point of part ``a`` is only matched to target points of part ``a``.
 Parts in no chosen relation are ignored. The trimmed mean residual measures agreement between
 the relations (and the fits); it gives the transfer's confidence.
+
+:func:`settle` then plays the final, guarded approach of a skill whose demonstration ends with
+the child resting on what lies ahead of it (a bowl set down on a mug; not a mug hung on a peg,
+which could slide on): the child comes in along the approach direction from ``SETTLE_BACK_M``
+before its placement and stops at its first contact with the parent (both as reconstructed and
+observed). Interaction points put the demonstrated contact where it was on the demonstration's
+objects; on a mug with a wider rim the bowl touches it higher up its side, and the relative
+pose alone sinks the bowl into the rim.
 """
 
 from __future__ import annotations
@@ -22,6 +30,10 @@ ICP_ITERATIONS = 30
 ICP_TRIM = 0.1  # share of the worst matches left out of each update (partial overlap, outliers)
 ICP_POINTS = 300  # observed points per part used by the fit
 CONFIDENCE_SCALE_M = 0.005  # residual at which confidence falls to 1/e
+SETTLE_BACK_M = 0.03  # how far before the placement the guarded approach starts
+SETTLE_WIDTH_M = 0.002  # points this close across the approach direction collide
+RESTING_M = 0.005  # a demonstration whose child can move no further than this along the
+# approach ends resting on the parent: its skill settles
 
 
 @dataclass(frozen=True)
@@ -89,6 +101,41 @@ def _icp(clouds: list[np.ndarray], trees: list[cKDTree], targets: list[np.ndarra
 
 def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     return points if len(points) <= n else points[rng.choice(len(points), n, replace=False)]
+
+
+def free_travel(child_points: np.ndarray, parent_points: np.ndarray, approach: np.ndarray,
+                limit: float, width: float = SETTLE_WIDTH_M) -> float:
+    """How far (m, at most ``limit``) the child can move along ``approach`` (3,) before its
+    first contact with the parent.
+
+    ``child_points`` (n, 3), ``parent_points`` (m, 3): a child point hits a parent point within
+    ``width`` of its line of travel after moving their gap along the approach; parent points
+    behind a child point are not in its way (a peg already through the handle).
+    """
+    a = np.asarray(approach, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    across = np.linalg.svd(np.eye(3) - np.outer(a, a))[0][:, :2]  # (3, 2) basis square to a
+    pairs = cKDTree(child_points @ across).sparse_distance_matrix(
+        cKDTree(parent_points @ across), width, output_type="ndarray")
+    gaps = (parent_points[pairs["j"]] - child_points[pairs["i"]]) @ a
+    gaps = gaps[gaps >= 0.0]
+    return float(min(gaps.min(), limit)) if len(gaps) else limit
+
+
+def settle(placement: np.ndarray, child_points: np.ndarray, parent_points: np.ndarray,
+           approach: np.ndarray, back: float = SETTLE_BACK_M) -> tuple[np.ndarray, float]:
+    """The placement (4, 4) stopped at first contact on a straight approach; and the stop (m).
+
+    ``child_points`` (n, 3) at the placement; the child comes in along ``approach`` (3,) from
+    ``back`` before it (:func:`free_travel`). Returns the placement moved back by how far
+    the first contact is before it (``(placement, 0.0)`` when the way is clear).
+    """
+    a = np.asarray(approach, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    stop = back - free_travel(child_points - back * a, parent_points, a, back)
+    settled = placement.copy()
+    settled[:3, 3] -= stop * a
+    return settled, stop
 
 
 def backed_off(placement: np.ndarray, approach: np.ndarray, distance: float) -> np.ndarray:

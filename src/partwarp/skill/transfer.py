@@ -6,10 +6,10 @@ after the fit is the same code for both. Learning finds the interaction points o
 (child unit, parent unit) pair at A's final pose and selects the relations to keep; transfer
 fits new objects, turns every kept relation into a relative pose and fits the final pose.
 
-Skill file (``partwarp.skill``, version 1): one ``.npz`` without pickled objects, holding
+Skill file (``partwarp.skill``, version 2): one ``.npz`` without pickled objects, holding
 ``pair/<child>/<parent>/{parent_indices,anchors,offsets}`` per pair with contact and ``meta``,
 a JSON string (method, categories, mode, delta, k, relations, skipped pairs, relation-set
-scores, approach, model sizes, info). The category models are not stored; give them to
+scores, approach, settle, model sizes, info). The category models are not stored; give them to
 :meth:`Skill.load`.
 """
 
@@ -36,12 +36,21 @@ from partwarp.skill.interaction import (
     find_interaction_points,
     surface_points,
 )
-from partwarp.skill.placement import Placement, backed_off, fit_placement, placement_error
+from partwarp.skill.placement import (
+    RESTING_M,
+    SETTLE_BACK_M,
+    Placement,
+    backed_off,
+    fit_placement,
+    free_travel,
+    placement_error,
+    settle,
+)
 from partwarp.skill.selection import Pair, RelationSet, select_relations
 from partwarp.warp import FitOptions, ShapeModel
 
 FORMAT_NAME = "partwarp.skill"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the settle flag
 BACK_OFF_M = 0.05  # pre-placement distance against the approach direction
 SELF_TRIALS = 2  # re-posed copies of each demonstration that score a relation set
 Mode = Literal["upright", "any"]
@@ -100,6 +109,8 @@ class Skill:
     ``skipped``: pairs without contact (recorded, never used); ``relations``: the chosen pairs;
     ``scores``: relation set -> self-transfer pose error (m + rad) of every set tried;
     ``approach`` (3,): A's approach direction in the frame of the first relation's parent unit;
+    ``settle``: the demonstration ends with A resting on what lies ahead of it, so transfers end
+    with the guarded approach (:func:`partwarp.skill.placement.settle`);
     ``info``: JSON-friendly notes saved with the skill (e.g. where its category models live).
     """
 
@@ -111,6 +122,7 @@ class Skill:
     skipped: tuple[Pair, ...]
     scores: Mapping[RelationSet, float]
     approach: np.ndarray
+    settle: bool = False
     mode: Mode = "upright"
     delta: float = DELTA_M
     k: int = K_ANCHORS
@@ -127,7 +139,7 @@ class Skill:
                 "delta": self.delta, "k": self.k, "relations": [list(p) for p in self.relations],
                 "skipped": [list(p) for p in self.skipped],
                 "scores": [[[list(p) for p in s], v] for s, v in self.scores.items()],
-                "approach": self.approach.tolist(),
+                "approach": self.approach.tolist(), "settle": self.settle,
                 "model_points": _model_points(self.child_model, self.parent_model, self.method),
                 "info": dict(self.info)}
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -158,8 +170,8 @@ class Skill:
                                                                   "offsets")))
         return cls(method, child_model, parent_model, interactions, _pairs(meta["relations"]),
                    _pairs(meta["skipped"]), {_pairs(s): v for s, v in meta["scores"]},
-                   np.asarray(meta["approach"]), meta["mode"], meta["delta"], meta["k"],
-                   meta.get("info", {}))
+                   np.asarray(meta["approach"]), meta["settle"], meta["mode"], meta["delta"],
+                   meta["k"], meta.get("info", {}))
 
 
 def _pairs(items: Sequence[Sequence[str]]) -> tuple[Pair, ...]:
@@ -180,7 +192,9 @@ class Transfer:
     ``relative_poses``: relation -> (4, 4) that relation's own placement; ``child_points`` /
     ``parent_points``: unit -> (N, 3) reconstructions, the child's at the placed pose;
     ``fit_costs``: ``"child/<unit>"`` / ``"parent/<unit>"`` -> fit cost; ``residual_m`` and
-    ``confidence``: of the final pose fit (:mod:`partwarp.skill.placement`); ``timings`` (s).
+    ``confidence``: of the final pose fit (:mod:`partwarp.skill.placement`); ``settled_m``:
+    how far the guarded approach stopped short of that fit (0 when its way was clear);
+    ``timings`` (s).
     """
 
     placement: np.ndarray
@@ -194,12 +208,30 @@ class Transfer:
     fit_costs: Mapping[str, float]
     residual_m: float
     confidence: float
+    settled_m: float
     timings: Mapping[str, float]
 
 
-def _fit(model: CategoryModel, clouds: Mapping[str, np.ndarray], method: Method, mode: Mode,
-         rng: np.random.Generator, options: FitOptions | None) -> ObjectFit:
-    return fit_object(model, clouds, mode, method.variant, rng, options)
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What was seen of one object: segmented ``clouds`` (part -> (n, 3), world) and, if known,
+    the ``viewpoints`` (k, 3) of the cameras that saw it (the fit's free-space term)."""
+
+    clouds: Mapping[str, np.ndarray]
+    viewpoints: tuple[tuple[float, float, float], ...] = ()
+
+
+def as_observation(seen: Observation | Mapping[str, np.ndarray]) -> Observation:
+    """An :class:`Observation` of bare clouds (cameras unknown) as is."""
+    return seen if isinstance(seen, Observation) else Observation(seen)
+
+
+def _fit(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray], method: Method,
+         mode: Mode, rng: np.random.Generator, options: FitOptions | None) -> ObjectFit:
+    seen = as_observation(seen)
+    options = dataclasses.replace(options or FitOptions(),
+                                  viewpoints=tuple(map(tuple, seen.viewpoints)))
+    return fit_object(model, seen.clouds, mode, method.variant, rng, options)
 
 
 def _relative_poses(interactions: Mapping[Pair, InteractionPoints], relations: RelationSet,
@@ -291,8 +323,11 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
         relations, scores = pairs, {}
     anchor_pose = parent_fit.fits[relations[0][1]].pose
     approach = anchor_pose[:3, :3].T @ np.asarray(demo.approach)
+    final_child = transform_points(demo.transform, np.concatenate(list(demo.child.values())))
+    rests = free_travel(final_child, np.concatenate(list(demo.parent.values())), demo.approach,
+                        SETTLE_BACK_M) <= RESTING_M
     return Skill(method, child_model, parent_model, interactions, relations, tuple(skipped),
-                 scores, approach, mode, delta, k)
+                 scores, approach, rests, mode, delta, k)
 
 
 def _check_demo(demo: Demonstration, child_model: CategoryModel,
@@ -319,33 +354,42 @@ def _reposed(demo: Demonstration, rng: np.random.Generator
     return child, parent, moves[1] @ demo.transform @ invert_pose(moves[0])
 
 
-def transfer(skill: Skill, child_clouds: Mapping[str, np.ndarray],
-             parent_clouds: Mapping[str, np.ndarray], rng: np.random.Generator | int = 0,
+def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
+             parent: Observation | Mapping[str, np.ndarray], rng: np.random.Generator | int = 0,
              options: FitOptions | None = None) -> Transfer:
-    """Place a new child A' (segmented start clouds, world) relative to a new parent B'."""
+    """Place a new child A' relative to a new parent B', each given by its observation (or
+    just its segmented start clouds, world frame)."""
     start = time.perf_counter()
     rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
     method = skill.method
-    child_fit = _fit(skill.child_model, child_clouds, method, skill.mode, rng, options)
-    parent_fit = _fit(skill.parent_model, parent_clouds, method, skill.mode, rng, options)
+    child, parent = as_observation(child), as_observation(parent)
+    child_fit = _fit(skill.child_model, child, method, skill.mode, rng, options)
+    parent_fit = _fit(skill.parent_model, parent, method, skill.mode, rng, options)
     fitted = time.perf_counter()
     child_units = unit_models(skill.child_model, method)
     parent_units = unit_models(skill.parent_model, method)
     placement, poses = _place((skill.interactions, child_units, parent_units), skill.relations,
-                              child_fit, parent_fit, unit_clouds(child_clouds, method), rng)
-    T = placement.transform
+                              child_fit, parent_fit, unit_clouds(child.clouds, method), rng)
     anchor = next((p for _, p in poses), skill.relations[0][1])
     approach = parent_fit.fits[anchor].pose[:3, :3] @ skill.approach
+    child_points = {n: f.points(child_units[n]) for n, f in child_fit.fits.items()}
+    parent_points = {n: f.points(parent_units[n]) for n, f in parent_fit.fits.items()}
+    T, stop = placement.transform, 0.0
+    if skill.settle:
+        # what is known of both surfaces: the reconstructions and the observed points
+        T, stop = settle(T, transform_points(T, np.concatenate([*child_points.values(),
+                                                                *child.clouds.values()])),
+                         np.concatenate([*parent_points.values(), *parent.clouds.values()]),
+                         approach)
     end = time.perf_counter()
     return Transfer(
         placement=T, pre_placement=backed_off(T, approach, BACK_OFF_M),
         relations=tuple(poses), relative_poses=poses, child_fit=child_fit,
         parent_fit=parent_fit,
-        child_points={n: transform_points(T, f.points(child_units[n]))
-                      for n, f in child_fit.fits.items()},
-        parent_points={n: f.points(parent_units[n]) for n, f in parent_fit.fits.items()},
+        child_points={n: transform_points(T, p) for n, p in child_points.items()},
+        parent_points=parent_points,
         fit_costs={**{f"child/{n}": f.cost for n, f in child_fit.fits.items()},
                    **{f"parent/{n}": f.cost for n, f in parent_fit.fits.items()}},
-        residual_m=placement.residual_m, confidence=placement.confidence,
+        residual_m=placement.residual_m, confidence=placement.confidence, settled_m=stop,
         timings={"fit_child_s": child_fit.time_s, "fit_parent_s": parent_fit.time_s,
                  "place_s": end - fitted, "total_s": end - start})

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import trimesh
 
 from partwarp.objects.base import PartObject
 
@@ -19,6 +21,28 @@ def part_colors(objects: Sequence[PartObject]) -> dict[str, str]:
     return {n: PALETTE[i % len(PALETTE)] for i, n in enumerate(names)}
 
 
+def draw_mesh(ax: Any, mesh: trimesh.Trimesh, color: str) -> None:
+    """Add ``mesh`` to a matplotlib 3D axes, flat-shaded in ``color``."""
+    from matplotlib.colors import to_rgb
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    shade = 0.45 + 0.55 * np.abs(mesh.face_normals @ _LIGHT)
+    face_rgb = np.clip(np.outer(shade, to_rgb(color)), 0, 1)
+    ax.add_collection3d(Poly3DCollection(mesh.vertices[mesh.faces], facecolors=face_rgb,
+                                         linewidths=0))
+
+
+def frame_axes(ax: Any, lo: np.ndarray, hi: np.ndarray, elev: float = 20,
+               azim: float = -60, zoom: float = 1.0) -> None:
+    """Equal-aspect limits around the box ``lo``..``hi``, the view angles, axes hidden."""
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        setter(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1), zoom=zoom)
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_axis_off()
+
+
 def save_objects_png(objects: Sequence[PartObject], path: str | Path,
                      titles: Sequence[str] | None = None, columns: int = 3) -> Path:
     """Render objects side by side, parts coloured, shaded; writes a PNG and returns its path."""
@@ -26,8 +50,6 @@ def save_objects_png(objects: Sequence[PartObject], path: str | Path,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import to_rgb
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     colors = part_colors(objects)
     rows = -(-len(objects) // columns)
@@ -35,17 +57,8 @@ def save_objects_png(objects: Sequence[PartObject], path: str | Path,
     for i, obj in enumerate(objects):
         ax = fig.add_subplot(rows, min(columns, len(objects)), i + 1, projection="3d")
         for name, part in obj.parts.items():
-            tris = part.mesh.vertices[part.mesh.faces]
-            shade = 0.45 + 0.55 * np.abs(part.mesh.face_normals @ _LIGHT)
-            face_rgb = np.clip(np.outer(shade, to_rgb(colors[name])), 0, 1)
-            ax.add_collection3d(Poly3DCollection(tris, facecolors=face_rgb, linewidths=0))
-        lo, hi = obj.mesh().bounds
-        centre, half = (lo + hi) / 2, (hi - lo).max() / 2
-        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
-            setter(c - half, c + half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.view_init(elev=20, azim=-60)
-        ax.set_axis_off()
+            draw_mesh(ax, part.mesh, colors[name])
+        frame_axes(ax, *obj.mesh().bounds)
         ax.set_title(titles[i] if titles else obj.category, fontsize=10)
     handles = [plt.Line2D([], [], marker="s", ls="", color=c, label=n) for n, c in colors.items()]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles))

@@ -14,8 +14,8 @@ a Cauchy loss of scale ``c = robust_scale`` against stray points that segmentati
 (and optionally the worst ``trim`` fraction dropped). The weights make every group contribute
 its mean. Groups default to one (all observed points against all model points); per-point
 integer labels for observed and model points restrict matches to equal labels, one group per
-label value and labelling. With a known camera position (``FitOptions.viewpoint``) the model
-points the camera would see are matched to their nearest observed points as well (free space).
+label value and labelling. With known camera positions (``FitOptions.viewpoints``) the model
+points a camera would see are matched to their nearest observed points as well (free space).
 
 Algorithm: (1) many rigid starts (yaws, or rotations for any pose) are aligned at once against the
 mean shape by a few vectorised trimmed-ICP steps with closed-form (Kabsch / yaw Procrustes) updates;
@@ -58,12 +58,18 @@ class FitOptions:
     ``point_weight``: weight of the point-to-point residual next to the point-to-plane one (keeps
     sliding along flat surfaces in check); ``scale_std``: prior std of log-scale
     (``fit_scale=False`` fixes s = 1).
-    ``viewpoint``: the camera position (world), if known. Then model points that the camera would
-    see (facing it and first along their ray) must also lie near observed points, with total
-    weight ``visible_weight`` and the worst ``visible_trim`` dropped: the one-sided Chamfer alone
-    cannot tell a cup from the same cup upside down, nor penalise surface invented where the
-    camera saw free space. Needs outward normals (models trained from meshes) and a cloud that
-    holds all the camera saw of the part (a part hidden by another part is not modelled).
+    ``viewpoints``: the positions (world) of the cameras that made the cloud, if known. Then model
+    points that a camera would see (facing it and first along their ray) must also lie near
+    observed points, with total weight ``visible_weight`` and the worst ``visible_trim`` dropped:
+    the one-sided Chamfer alone cannot tell a cup from the same cup upside down, nor penalise
+    surface invented where the cameras saw free space. Needs outward normals (models trained
+    from meshes) and a cloud that holds all the cameras saw of the part (a part hidden by
+    another part is not modelled).
+    ``free_tilt`` (upright fits): the starts are upright, the final refinement turns about every
+    axis: for a part whose tilt differs between objects more than its model can warp (a rack's
+    peg, 25-35 degrees steep in training, 10-60 on new racks). ``roll_weight`` (per rad^2) holds
+    the turn about the part's own main axis to the upright start: the data cannot tell a peg's
+    roll, which would turn its interaction points, and the hung mug with them.
     """
 
     n_starts: int | None = None
@@ -82,9 +88,11 @@ class FitOptions:
     scale_std: float = 0.05
     max_points: int = 500
     min_points: int = 10
-    viewpoint: tuple[float, float, float] | None = None
+    viewpoints: tuple[tuple[float, float, float], ...] = ()
     visible_weight: float = 1.0
     visible_trim: float = 0.05
+    free_tilt: bool = False
+    roll_weight: float = 100.0
 
 
 @dataclass(frozen=True)
@@ -173,8 +181,8 @@ def fit_shape(
         raise ValueError(f"mode must be 'upright' or 'any', got {mode!r}")
     rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
     cloud = check_points(cloud, "observed cloud", min_points=opt.min_points)
-    if opt.viewpoint is not None and not model.has_mesh:
-        raise ValueError("FitOptions.viewpoint needs outward normals: a model trained from "
+    if opt.viewpoints and not model.has_mesh:
+        raise ValueError("FitOptions.viewpoints needs outward normals: a model trained from "
                          "meshes, not point sets")
     if (observed_labels is None) != (model_labels is None):
         raise ValueError("give both observed_labels and model_labels, or neither")
@@ -207,6 +215,8 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
     starts = [_refine(problem, coarse_R[s], coarse_t[s], np.zeros(model.n_components), 0.0,
                       opt.prune_iterations) for s in np.argsort(coarse_cost)[: opt.n_refine]]
     _, v, R, t, scale, _, pruned = min(starts, key=lambda result: result[0])
+    if opt.free_tilt:
+        problem = _Problem(model, x, groups, "any", opt, upright_start=R)
     # its best state is the new run's step 0, so the result is never worse
     cost, v, R, t, scale, chamfer_m, iterations = _refine(problem, R, t, v, np.log(scale),
                                                           opt.max_iterations - pruned)
@@ -306,14 +316,17 @@ class _Problem:
     groups: Groups
     mode: Mode
     opt: FitOptions
+    upright_start: np.ndarray | None = None  # free tilt: the rotation the roll prior holds to
 
     def __post_init__(self) -> None:
         n = self.model.n_points
         self.base = self.model.points + self.model.mean[:n]  # (N, 3)
         self.comps = self.model.components[:, :n]  # (d, N, 3)
-        self.view = (None if self.opt.viewpoint is None
-                     else np.asarray(self.opt.viewpoint, dtype=np.float64))
-        if self.view is not None:
+        if self.upright_start is not None:  # the mean shape's main axis, in the world
+            centred = self.base - self.base.mean(axis=0)
+            self.roll_axis = self.upright_start @ np.linalg.svd(centred, full_matrices=False)[2][0]
+        self.views = np.asarray(self.opt.viewpoints, dtype=np.float64).reshape(-1, 3)
+        if len(self.views):
             self.x_tree = cKDTree(self.x)
             self.spacing = float(np.median(cKDTree(self.base).query(self.base, k=2)[0][:, 1]))
 
@@ -326,7 +339,7 @@ def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_
     """
     model, x, groups, mode, opt = (problem.model, problem.x, problem.groups, problem.mode,
                                    problem.opt)
-    base, comps, view = problem.base, problem.comps, problem.view
+    base, comps = problem.base, problem.comps
     d = model.n_components
     prior_diag = opt.prior_weight / model.variances
     best, previous = None, np.inf
@@ -337,14 +350,18 @@ def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_
         q = s * y @ R.T
         obs, mod, w, dist = _match(q + t, x, groups, opt.trim)
         chamfer_m = float(w @ dist)  # observed -> model only: the number callers judge by
-        if view is not None:
-            obs, mod, w = _add_visible_matches(q + t, model.normals @ R.T, problem.x_tree, view,
-                                               problem.spacing, obs, mod, w, opt)
+        if len(problem.views):
+            obs, mod, w = _add_visible_matches(q + t, model.normals @ R.T, problem.x_tree,
+                                               problem.views, problem.spacing, obs, mod, w, opt)
         r = q[mod] + t - x[obs]  # (m, 3)
         # the warp's effect on normals is ignored: canonical normals, rotated
         normal = model.normals[mod] @ R.T  # (m, 3)
         r_plane = np.einsum("mi,mi->m", normal, r)
         prior = prior_diag @ v**2 + opt.prior_weight * (log_s / opt.scale_std) ** 2
+        if problem.upright_start is not None:
+            roll = float(Rotation.from_matrix(R @ problem.upright_start.T).as_rotvec()
+                         @ problem.roll_axis)
+            prior += opt.roll_weight * roll**2
         # Cauchy loss c^2 log(1 + e / c^2) of the squared residual e: strays far from the
         # model lose their pull, points a few mm off (a hidden base edge) keep most of it
         e = r_plane**2 + opt.point_weight * (r**2).sum(1)
@@ -356,17 +373,7 @@ def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_
         if it == max_iterations or previous - cost < opt.tolerance * cost:
             break
         previous = cost
-        # Jacobian of r (m, 3, p): latent, rotation (left increment), translation, log-scale
-        qm = q[mod]
-        j_lat = s * np.einsum("ij,dmj->mid", R, comps[:, mod])
-        if mode == "upright":
-            j_rot = np.stack([-qm[:, 1], qm[:, 0], np.zeros(len(qm))], 1)[:, :, None]
-        else:
-            j_rot = -_skew(qm)
-        blocks = [j_lat, j_rot, np.broadcast_to(np.eye(3), (len(qm), 3, 3))]
-        if opt.fit_scale:
-            blocks.append(qm[:, :, None])
-        J = np.concatenate(blocks, axis=2)
+        J = _jacobian(q[mod], comps[:, mod], R, s, mode, opt.fit_scale)  # (m, 3, p)
         J_plane = np.einsum("mi,mip->mp", normal, J)  # (m, p), normal held fixed
         wn = w / (1.0 + e / c2) / opt.noise**2  # IRLS weights of the Cauchy loss
         H = (J_plane * wn[:, None]).T @ J_plane
@@ -376,6 +383,10 @@ def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_
             H += np.einsum("mip,miq->pq", Jw, J)
             g += np.einsum("mip,mi->p", Jw, r)
         H[:d, :d] += np.diag(prior_diag)
+        if problem.upright_start is not None:  # left increments: d(roll)/d(omega) ~ axis
+            H[d:d + 3, d:d + 3] += opt.roll_weight * np.outer(problem.roll_axis,
+                                                              problem.roll_axis)
+            g[d:d + 3] += opt.roll_weight * roll * problem.roll_axis
         g[:d] += prior_diag * v
         if opt.fit_scale:
             H[-1, -1] += opt.prior_weight / opt.scale_std**2
@@ -392,20 +403,50 @@ def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_
     return best
 
 
-def _add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTree,
-                         view: np.ndarray, spacing: float, obs: np.ndarray, mod: np.ndarray,
-                         w: np.ndarray, opt: FitOptions):
-    """Append (observed, model, weight) pairs for model points the camera at ``view`` sees.
+def _jacobian(qm: np.ndarray, comps: np.ndarray, R: np.ndarray, s: float, mode: Mode,
+              fit_scale: bool) -> np.ndarray:
+    """(m, 3, p) derivative of world points ``qm + t`` (m, 3; ``comps`` (d, m, 3) their latent
+    directions) by latent, rotation (left increment), translation and log-scale."""
+    j_lat = s * np.einsum("ij,dmj->mid", R, comps)
+    if mode == "upright":
+        j_rot = np.stack([-qm[:, 1], qm[:, 0], np.zeros(len(qm))], 1)[:, :, None]
+    else:
+        j_rot = -_skew(qm)
+    blocks = [j_lat, j_rot, np.broadcast_to(np.eye(3), (len(qm), 3, 3))]
+    if fit_scale:
+        blocks.append(qm[:, :, None])
+    return np.concatenate(blocks, axis=2)
 
-    ``points``, ``normals``: (N, 3) world model points and outward normals. A point is seen when
-    it faces the camera and is the nearest of its cell in an angular z-buffer whose cells are
-    about two model-point spacings wide. Returns the extended ``obs``, ``mod``, ``w``.
+
+def _add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTree,
+                         views: np.ndarray, spacing: float, obs: np.ndarray, mod: np.ndarray,
+                         w: np.ndarray, opt: FitOptions):
+    """Append (observed, model, weight) pairs for model points that a camera in ``views``
+    (k, 3) sees.
+
+    ``points``, ``normals``: (N, 3) world model points and outward normals. Returns the
+    extended ``obs``, ``mod``, ``w``.
     """
+    seen = np.unique(np.concatenate([_seen_from(points, normals, view, spacing)
+                                     for view in views]))
+    if len(seen) == 0:
+        return obs, mod, w
+    d, j = x_tree.query(points[seen], k=1)
+    n_keep = max(1, int(np.ceil((1.0 - opt.visible_trim) * len(seen))))
+    kept = np.argpartition(d, n_keep - 1)[:n_keep]
+    return (np.concatenate([obs, j[kept]]), np.concatenate([mod, seen[kept]]),
+            np.concatenate([w, np.full(n_keep, opt.visible_weight / n_keep)]))
+
+
+def _seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray,
+               spacing: float) -> np.ndarray:
+    """Indices of the points a camera at ``view`` sees: facing it and the nearest of their
+    cell in an angular z-buffer whose cells are about two model-point spacings wide."""
     rays = points - view
     depth = np.linalg.norm(rays, axis=1)
     facing = np.flatnonzero(np.einsum("ni,ni->n", normals, rays) < 0)
     if len(facing) == 0:
-        return obs, mod, w
+        return facing
     centre = rays[facing].mean(0) / depth[facing].mean()
     # image-plane coordinates about the mean viewing direction, in cells
     basis = np.linalg.svd(np.eye(3) - np.outer(centre, centre) / (centre @ centre))[0][:, :2]
@@ -416,12 +457,7 @@ def _add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTre
     order = np.lexsort((depth[facing], key))
     first = np.ones(len(order), dtype=bool)
     first[1:] = key[order][1:] != key[order][:-1]
-    seen = facing[order[first]]
-    d, j = x_tree.query(points[seen], k=1)
-    n_keep = max(1, int(np.ceil((1.0 - opt.visible_trim) * len(seen))))
-    kept = np.argpartition(d, n_keep - 1)[:n_keep]
-    return (np.concatenate([obs, j[kept]]), np.concatenate([mod, seen[kept]]),
-            np.concatenate([w, np.full(n_keep, opt.visible_weight / n_keep)]))
+    return facing[order[first]]
 
 
 def _tree(points: np.ndarray) -> cKDTree:

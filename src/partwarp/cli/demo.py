@@ -1,0 +1,36 @@
+"""``partwarp demo``: one demonstration, PSW and IW on new objects, a report (docs/demo.md)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_parser(groups: argparse._SubParsersAction) -> None:
+    from partwarp.bench.tasks import TASKS
+
+    parser = groups.add_parser(
+        "demo", help="train (or load cached) models, demonstrate once, transfer with PSW and IW "
+        "to new objects in simulation, write an HTML report")
+    parser.add_argument("--task", default="mug-on-rack",
+                        help=f"one of {', '.join(sorted(TASKS))} (default mug-on-rack)")
+    parser.add_argument("--n", type=int, default=5, help="new test objects (default 5)")
+    parser.add_argument("--out", type=Path, default=Path("partwarp-demo"),
+                        help="report folder (default partwarp-demo)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--force", action="store_true", help="overwrite a previous report")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines or bars")
+    parser.set_defaults(func=_demo)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from partwarp.bench import summary_table
+    from partwarp.bench.report import command_line
+    from partwarp.demo import run_demo
+
+    result = run_demo(args.task, args.n, args.out, args.seed, args.force,
+                      progress=not args.quiet, command=command_line())
+    print(summary_table(result.summaries))
+    total = sum(result.timings.values())
+    print(f"wrote {result.report} and {result.overview} ({total:.0f} s)")
+    return 0
