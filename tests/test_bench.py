@@ -67,6 +67,8 @@ def test_a_mug_placed_through_the_rack_is_clipping(world):
     through = _shifted(oracle_placement(world, task, scene), 0.012 * _peg_up(scene))
     outcome = check_placement(world, task, scene, through)
     assert not outcome.success and outcome.failure == "clipping"
+    # the paper's force-only check lets this 10 mm overlap pass: the push-out force is small
+    assert outcome.penetration_m > 0.005 and outcome.paper_failure is None
 
 
 def test_a_mug_in_the_air_beside_the_peg_falls_off(world):

@@ -115,6 +115,24 @@ def test_whole_and_parts_variants_reconstruct_every_part(mug_model):
             assert nearest_distances(cloud, points[name]).mean() < 0.006, (variant, name)
 
 
+def test_a_peg_steeper_than_any_in_training_is_fitted_at_its_tilt(mug_model):
+    assert mug_model.tilting == ()  # a handle's axis does not vary between mugs
+    racks = get_family("rack")
+    model = train_category(racks.sample_many("train", 5, 0), np.random.default_rng(0), **TRAIN)
+    assert model.tilting == ("branch",)  # pegs 25-35 degrees steep in training
+    errors = []
+    for seed in range(3):
+        steep = racks.sample("narrow", np.random.default_rng(seed))  # 50-65 degrees
+        clouds = steep.sample_part_points(1500, np.random.default_rng(seed))
+        fit = fit_object(model, clouds, "upright", rng=seed)
+        axis = steep.frames["peg_tip"][:3, 3] - steep.frames["peg_base"][:3, 3]
+        points = fit.fits["branch"].points(model.parts["branch"])
+        main = np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][0]
+        errors.append(np.degrees(np.arccos(abs(main @ axis) / np.linalg.norm(axis))))
+    # measured 0.2-4.0 degrees; fitted upright (yaw only, no labels) the peg was 14-21 degrees off
+    assert max(errors) < 6.0, errors
+
+
 def test_category_model_round_trips_and_refuses_to_overwrite(mug_model, tmp_path):
     mug_model.save(tmp_path / "mug")
     loaded = CategoryModel.load(tmp_path / "mug")

@@ -146,9 +146,10 @@ def test_transfer_to_own_objects_in_new_poses_reproduces_demo(demo, skills):
         assert 0.0 < result.confidence <= 1.0
         assert result.timings["total_s"] > 0
     errors = np.array(errors)
-    # The target is 5 mm / 3 degrees. Measured today 5-16 mm / 1.3-2.5 degrees: the part
-    # fits of the same cloud in two poses differ by that much (warp/fit.py is being tuned), so
-    # this bound records what holds now; tighten it to 5 mm once fits are pose-consistent.
+    # The target is 5 mm / 3 degrees, not met yet: measured 3.6-13.7 mm / 1.5-1.9
+    # degrees here (2.6-15 mm over 8 poses; full-size models do no better). The part fits of
+    # the same cloud in two poses differ by that much, so this bound records what holds now;
+    # tighten it to 5 mm once fits are pose-consistent.
     assert errors[:, 0].max() < 0.02 and errors[:, 1].max() < 3.0, errors
 
 
