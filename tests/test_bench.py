@@ -21,6 +21,7 @@ from partwarp.bench import (
     sample_scene,
     summarize,
 )
+from partwarp.bench.success import FAILURES
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.sim.world import World
@@ -134,3 +135,23 @@ def test_the_command_line_rejects_an_object_folder_without_its_category(capsys):
 
     assert main(["bench", "--task", "mug-on-rack", "--train-objects", "just_a_folder"]) == 2
     assert "CATEGORY=DIR" in capsys.readouterr().err
+
+
+def test_users_object_folders_run_end_to_end(tmp_path, world):
+    from partwarp.cli.bench import load_objects
+    from partwarp.objects.io import save_object
+
+    for name, dist, n, seed in (("train", "train", 3, 0), ("test", "wide", 1, 5)):
+        for i, mug in enumerate(get_family("mug").sample_many(dist, n, seed)):
+            save_object(mug, tmp_path / name / f"mug_{i}")
+    train, test = (load_objects(tmp_path / name, "mug") for name in ("train", "test"))
+    assert len(train) == 3 and len(test) == 1
+    config = BenchConfig("mug-on-rack", methods=("psw",), trials=1, n_train=3,
+                         objects={"mug/train": "folder", "mug/test": "folder"})
+    bench = prepare(config, {"mug": train}, {"mug": test}, **SMALL_MODELS)
+    psw, oracle = run_trial(bench, 0, world)
+    assert psw.error is None and psw.failure in (None, *FAILURES)  # placed and checked
+    assert psw.timings["transfer_s"] > 0 and psw.timings["check_s"] > 0
+    # folders keep no task frames: no expert pose, said so instead of guessed
+    assert oracle.failure == "error" and "task frames" in oracle.error
+
