@@ -7,7 +7,7 @@
    above its weight, while the expert's bowl resting on a rim needs about its weight). The
    paper measures clipping by the force alone; for a light child that lets deep overlaps pass
    (a 70 g mug raised 12 mm into the peg overlaps it by 10 mm and is pushed out with 4.6 N), so
-   ``Outcome.paper_success`` gives that count next to ours, for comparison with its numbers.
+   ``Outcome.paper_failure`` gives that verdict next to ours, for comparison with its numbers.
 2. Holds: the child is released and simulated ``HOLD_STEPS`` (2 s at 240 Hz). It must then
    touch the parent and touch neither the table nor the floor. "Touch" means a contact point
    closer than ``TOUCH_M``.
@@ -22,7 +22,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -51,13 +51,6 @@ class Outcome:
     penetration_m: float
     normal_force_n: float
     paper_failure: str | None
-
-    @property
-    def paper_success(self) -> bool:
-        return self.paper_failure is None
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarray) -> Outcome:
