@@ -4,8 +4,11 @@ geometric placement error on new objects, and the time of one transfer.
 Mug on rack. Category models from 5 `train` objects each (default training settings); one
 scripted demonstration on `train` objects. Then, per method:
 
-- self: the demonstration's own objects in new random upright poses (complete clouds); error of
-  the placement against the demonstrated relative pose (mm, degrees);
+- self: the demonstration's own objects in new random upright poses, (a) their demonstration
+  clouds (complete) moved there, (b) seen afresh there by the four cameras; error of the child's
+  pose relative to the parent against the demonstrated one (mm at the child's centroid,
+  degrees: `partwarp.skill.placement.relative_pose_error`). Transfers use seeds other than
+  learning's, so the fits see other subsets of the clouds;
 - new: `wide` mugs and racks, observed by four virtual depth cameras (the R-NDF layout, 1 mm
   noise); error = distance of the placed handle opening's centre from the peg axis (mm; the
   expert puts it on the axis), and the time of one transfer (fit both objects + relations +
@@ -25,10 +28,11 @@ from common import header
 from tqdm import tqdm
 
 from partwarp.category import train_category
-from partwarp.geometry import invert_pose, make_pose, rotation_angle, transform_points, yaw_matrix
+from partwarp.geometry import invert_pose, make_pose, transform_points, yaw_matrix
 from partwarp.objects import get_family
 from partwarp.observe import observe, orbit_camera
 from partwarp.skill import hang_mug, learn_skill, transfer
+from partwarp.skill.placement import relative_pose_error
 
 METHODS = ("psw", "iw")
 CAMERA_YAWS = (20.0, 160.0, 210.0, 330.0)
@@ -71,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     mug_start, rack_pose = random_pose(rng, (-0.3, -0.2)), random_pose(rng, (0.075, 0.2))
     demo = hang_mug(demo_mug, demo_rack, mug_start, rack_pose, rng)
     skills = {m: learn_skill(demo, *models, method=m, rng=args.seed) for m in METHODS}
-    results = {m: {"self_mm": [], "self_deg": [], "new_mm": [], "time_s": []} for m in METHODS}
+    results = {m: {k: [] for k in ("self_mm", "self_deg", "seen_mm", "seen_deg", "new_mm",
+                                   "time_s")} for m in METHODS}
     for i in tqdm(range(args.trials), desc="trials"):
         trial = np.random.default_rng([args.seed, i])
         # the demonstration's own objects in new poses: complete clouds
@@ -82,17 +87,21 @@ def main(argv: list[str] | None = None) -> int:
                   for n, c in demo.parent.items()}
         expected = moves[1] @ invert_pose(rack_pose) @ demo.transform @ mug_start @ invert_pose(
             moves[0])
+        # the same objects at the same new poses, seen afresh by the cameras
+        own_clouds = (four_views(demo_mug.transformed(moves[0]), trial),
+                      four_views(demo_rack.transformed(moves[1]), trial))
         # new wide objects, seen by four cameras
         mug = get_family("mug").sample("wide", trial).transformed(random_pose(trial, (-0.3, -0.2)))
         rack = get_family("rack").sample("wide", trial).transformed(
             random_pose(trial, (0.075, 0.2)))
         mug_clouds, rack_clouds = four_views(mug, trial), four_views(rack, trial)
         for m in METHODS:
-            own = transfer(skills[m], child, parent, rng=0).placement
-            results[m]["self_mm"].append(1e3 * np.linalg.norm(own[:3, 3] - expected[:3, 3]))
-            results[m]["self_deg"].append(np.degrees(rotation_angle(own[:3, :3],
-                                                                    expected[:3, :3])))
-            new = transfer(skills[m], mug_clouds, rack_clouds, rng=0)
+            for key, (c, p) in (("self", (child, parent)), ("seen", own_clouds)):
+                own = transfer(skills[m], c, p, rng=i + 1).placement
+                mm, rad = relative_pose_error(own, expected, np.concatenate(list(c.values())))
+                results[m][f"{key}_mm"].append(1e3 * mm)
+                results[m][f"{key}_deg"].append(np.degrees(rad))
+            new = transfer(skills[m], mug_clouds, rack_clouds, rng=i + 1)
             results[m]["new_mm"].append(1e3 * peg_error(new.placement, mug, rack))
             results[m]["time_s"].append(new.timings["total_s"])
     lines = [
@@ -100,9 +109,10 @@ def main(argv: list[str] | None = None) -> int:
         "Relations chosen: " + "; ".join(
             f"{m}: {', '.join(f'{c}-{p}' for c, p in skills[m].relations)}" for m in METHODS),
         "", f"{args.trials} trials; medians (p90).", "",
-        "| method | own objects, new poses: mm | degrees | new wide objects: opening to peg "
-        "axis mm | share within 5 mm | transfer s |",
-        "|---|---|---|---|---|---|",
+        "| method | own objects, new poses, demo clouds: mm | degrees | own objects seen afresh: "
+        "mm | degrees | new wide objects: opening to peg axis mm | share within 5 mm "
+        "| transfer s |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for m in METHODS:
         r = {k: np.array(v) for k, v in results[m].items()}
@@ -111,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
             return f"{np.median(a):.1f} ({np.percentile(a, 90):.1f})"
 
         lines.append(f"| {m} | {cell(r['self_mm'])} | {cell(r['self_deg'])} | "
-                     f"{cell(r['new_mm'])} | {(r['new_mm'] < 5).mean():.0%} | "
+                     f"{cell(r['seen_mm'])} | {cell(r['seen_deg'])} | {cell(r['new_mm'])} | "
+                     f"{(r['new_mm'] < 5).mean():.0%} | "
                      f"{np.median(r['time_s']):.2f} |")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")

@@ -59,6 +59,8 @@ def test_learn_then_transfer_from_saved_clouds(workspace, capsys):
      "does not exist"),
     (["skill", "transfer", "SKILL", "--child", "cup", "--parent", "PARENT", "--out", "p.json"],
      "PART=FILE"),
+    (["skill", "transfer", "SKILL", "--child", "cup=c.ply", "--parent", "PARENT", "--camera",
+      "1,2", "--out", "p.json"], "--camera takes X,Y,Z"),
 ])
 def test_bad_arguments_are_named(workspace, monkeypatch, capsys, argv, message):
     monkeypatch.chdir(workspace)

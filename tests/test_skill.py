@@ -11,7 +11,6 @@ from partwarp.geometry import (
     invert_pose,
     make_pose,
     nearest_distances,
-    rotation_angle,
     transform_points,
     yaw_matrix,
 )
@@ -27,7 +26,13 @@ from partwarp.skill import (
     load_rndf,
     transfer,
 )
-from partwarp.skill.placement import RESTING_M, free_travel, settle
+from partwarp.skill.placement import (
+    RESTING_M,
+    SETTLE_STANDOFF_M,
+    free_travel,
+    relative_pose_error,
+    settle,
+)
 
 
 def _pose(yaw: float, x: float, y: float) -> np.ndarray:
@@ -96,12 +101,17 @@ def _box_points(centre, half, n: int = 4000) -> np.ndarray:
     return trimesh.creation.box(extents=2 * np.asarray(half)).sample(n, seed=0) + centre
 
 
-def test_settle_stops_a_sunk_child_at_first_contact_and_leaves_a_clear_way_alone():
+def test_settle_releases_a_sunk_child_just_short_of_first_contact_and_leaves_a_clear_way_alone():
     parent = _box_points([0.0, 0.0, 0.05], [0.05, 0.05, 0.05])  # top face at z = 0.1
     sunk = _box_points([0.0, 0.0, 0.11], [0.03, 0.03, 0.02])  # bottom 1 cm into the parent
     placement = make_pose(None, [0.0, 0.0, 0.0])
     settled, stop = settle(placement, sunk, parent, np.array([0.0, 0.0, -1.0]))
-    assert stop == pytest.approx(0.01, abs=0.002) and settled[2, 3] == pytest.approx(stop)
+    # released the stand-off before touching
+    assert stop == pytest.approx(0.01 + SETTLE_STANDOFF_M, abs=0.002)
+    assert settled[2, 3] == pytest.approx(stop)
+    deep = sunk - [0.0, 0.0, 0.05]  # 6 cm in, as raw placements of narrow bowls come
+    assert settle(placement, deep, parent, np.array([0.0, 0.0, -1.0]))[1] == pytest.approx(
+        0.06 + SETTLE_STANDOFF_M, abs=0.002)
     beside = sunk + [0.2, 0.0, 0.0]  # nothing in its way
     assert settle(placement, beside, parent, np.array([0.0, 0.0, -1.0]))[1] == 0.0
     # parent points behind the child are not in its way: lifting off, it is free
@@ -136,21 +146,19 @@ def test_transfer_to_own_objects_in_new_poses_reproduces_demo(demo, skills):
     errors = []
     for i in range(3):
         moves = [_pose(rng.uniform(-np.pi, np.pi), *rng.uniform(-0.1, 0.1, 2)) for _ in range(2)]
-        result = transfer(skills["psw"], {n: transform_points(moves[0], c)
-                                          for n, c in demo.child.items()},
-                          {n: transform_points(moves[1], c) for n, c in demo.parent.items()},
-                          rng=i)
+        child = {n: transform_points(moves[0], c) for n, c in demo.child.items()}
+        # a seed unlike learning's: the fits see other subsets of the clouds
+        result = transfer(skills["psw"], child, {n: transform_points(moves[1], c)
+                                                 for n, c in demo.parent.items()}, rng=i + 1)
         expected = moves[1] @ demo.transform @ invert_pose(moves[0])
-        errors.append((np.linalg.norm(result.placement[:3, 3] - expected[:3, 3]),
-                       np.degrees(rotation_angle(result.placement[:3, :3], expected[:3, :3]))))
+        distance, angle = relative_pose_error(result.placement, expected,
+                                              np.concatenate(list(child.values())))
+        errors.append((distance, np.degrees(angle)))
         assert 0.0 < result.confidence <= 1.0
         assert result.timings["total_s"] > 0
     errors = np.array(errors)
-    # The target is 5 mm / 3 degrees, not met yet: measured 3.6-13.7 mm / 1.5-1.9
-    # degrees here (2.6-15 mm over 8 poses; full-size models do no better). The part fits of
-    # the same cloud in two poses differ by that much, so this bound records what holds now;
-    # tighten it to 5 mm once fits are pose-consistent.
-    assert errors[:, 0].max() < 0.02 and errors[:, 1].max() < 3.0, errors
+    # the child's pose relative to the parent: within 5 mm (at its centroid) and 3 degrees
+    assert errors[:, 0].max() < 0.005 and errors[:, 1].max() < 3.0, errors
 
 
 def test_psw_hangs_a_higher_handle_on_the_peg_and_records_iw(skills, record_property):

@@ -6,6 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import chamfer, make_pose, rotation_angle, transform_points
 from partwarp.objects import get_family
+from partwarp.objects.rack import RackParams, build_rack
 from partwarp.observe import observe, orbit_camera
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
 from partwarp.warp.evaluate import surface_chamfer
@@ -108,6 +109,30 @@ def test_free_tilt_fits_a_peg_steeper_than_any_in_training():
                                    / np.linalg.norm(true_axis))) for f in (held, tilted)]
     assert errors[1] < 3.0 and errors[1] < errors[0] / 2, errors
     assert tilted.chamfer_m < held.chamfer_m
+
+
+def test_free_space_pulls_back_a_peg_reconstructed_past_its_tip():
+    # training pegs are 9-10.6 cm; the observed one is 6 cm. The one-sided Chamfer leaves the
+    # model's longer peg unpunished beyond the tip; the cameras saw free space there
+    racks = get_family("rack")
+    train = [r.parts["branch"].mesh for r in racks.sample_many("train", 5, 0)]
+    model = train_shape_model(train, np.random.default_rng(0), n_points=800, cpd_points=150)
+    rack = build_rack(RackParams(peg_length=0.06, peg_azimuth=30.0)).transformed(
+        make_pose(Rotation.from_rotvec([0.0, 0.0, 0.3]), [0.45, 0.0, 0.0]))
+    cameras = [orbit_camera(rack.mesh().bounds.mean(axis=0), 0.9, yaw, 25.0)
+               for yaw in (20.0, 160.0, 210.0, 330.0)]  # the benchmark's layout
+    rng = np.random.default_rng(0)
+    meshes = {n: p.mesh for n, p in rack.parts.items()}
+    cloud = np.concatenate([observe(meshes, c, rng)["branch"] for c in cameras])
+    base, tip = rack.frames["peg_base"][:3, 3], rack.frames["peg_tip"][:3, 3]
+    axis = (tip - base) / np.linalg.norm(tip - base)
+    overshoot = []
+    for views in ((), tuple(tuple(c.position) for c in cameras)):
+        fit = fit_shape(model, cloud, "upright", rng=0,
+                        options=FitOptions(viewpoints=views, free_tilt=True))
+        overshoot.append(((fit.points(model) - base) @ axis).max() - np.linalg.norm(tip - base))
+    # measured 31 mm without the cameras, 19 mm with them
+    assert overshoot[1] < overshoot[0] - 0.008, overshoot
 
 
 def _peg_axis(points: np.ndarray) -> np.ndarray:

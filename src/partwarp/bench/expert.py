@@ -20,7 +20,7 @@ from partwarp.sim.world import World
 from partwarp.skill import Demonstration
 
 RETREAT_STEP_M = 0.0005
-MAX_RETREAT_M = 0.02
+MAX_RETREAT_M = 0.05  # 2 cm left 18 of 300 `wide` bowls in the rim (the bowl on convex pieces)
 CLEAR_M = 5e-4  # penetration the oracle accepts: PyBullet reports up to ~0.2 mm at 2 mm clearance
 DEMO_POINTS = 1500
 

@@ -40,7 +40,15 @@ from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
 from partwarp.sim.cameras import DEFAULT_RESOLUTION, observe, rndf_cameras
 from partwarp.sim.world import World
-from partwarp.skill import METHODS, Demonstration, Skill, Transfer, learn_skill, transfer
+from partwarp.skill import (
+    METHODS,
+    Demonstration,
+    Observation,
+    Skill,
+    Transfer,
+    learn_skill,
+    transfer,
+)
 
 ORACLE = "oracle"
 
@@ -52,7 +60,9 @@ class BenchConfig:
     ``test_dist`` / ``train_dist``: the built-in distributions test and training objects come
     from (ignored for a category whose objects are given; ``objects`` then names their source);
     ``resolution``: camera image (width, height); ``depth_noise_m`` / ``drop``: see
-    :func:`partwarp.sim.cameras.observe`.
+    :func:`partwarp.sim.cameras.observe`; ``viewpoints``: the methods get the cameras'
+    positions with the clouds (the fits' free-space term, ``FitOptions.viewpoints``), as a
+    robot knows its cameras' extrinsics.
     """
 
     task: str
@@ -66,6 +76,7 @@ class BenchConfig:
     resolution: tuple[int, int] = DEFAULT_RESOLUTION
     depth_noise_m: float = 0.0
     drop: float = 0.0
+    viewpoints: bool = True
     oracle: bool = True
     objects: Mapping[str, str] = field(default_factory=dict)
 
@@ -262,9 +273,11 @@ def run_trial_details(bench: Bench, index: int, world: World,
     bodies = [world.spawn(child, scene.child_pose, fixed=True),
               world.spawn(parent, scene.parent_pose, fixed=True)]
     start = time.perf_counter()
-    child_clouds, parent_clouds = observe(world, rndf_cameras(config.resolution), bodies, rng,
-                                          config.depth_noise_m, config.drop)
+    cameras = rndf_cameras(config.resolution)
+    child_clouds, parent_clouds = observe(world, cameras, bodies, rng, config.depth_noise_m,
+                                          config.drop)
     observe_s = time.perf_counter() - start
+    views = tuple(tuple(c.position.tolist()) for c in cameras) if config.viewpoints else ()
     details = {}
     for row in rows:
         timings: dict[str, float] = {"observe_s": observe_s}
@@ -276,7 +289,8 @@ def run_trial_details(bench: Bench, index: int, world: World,
                     raise ValueError("the test objects lack the task frames the expert needs")
                 placement = oracle_placement(world, task, scene)
             else:
-                moved = transfer(bench.skills[row], child_clouds, parent_clouds,
+                moved = transfer(bench.skills[row], Observation(child_clouds, views),
+                                 Observation(parent_clouds, views),
                                  np.random.default_rng([config.seed, index, _key(row)]))
                 placement = moved.placement
             timings["transfer_s"] = time.perf_counter() - start

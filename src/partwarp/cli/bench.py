@@ -37,6 +37,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                         help="camera image WIDTHxHEIGHT")
     parser.add_argument("--depth-noise", type=float, default=0.0, help="depth noise std (m)")
     parser.add_argument("--drop", type=float, default=0.0, help="fraction of points dropped")
+    parser.add_argument("--no-viewpoints", action="store_true",
+                        help="do not give the methods the cameras' positions (no free-space "
+                             "term in the fits)")
     parser.add_argument("--no-oracle", action="store_true", help="skip the expert's row")
     parser.add_argument("--out", type=Path, help="per-trial results (JSON lines); an existing "
                         "file of the same run is resumed")
@@ -56,10 +59,11 @@ def _bench(args: argparse.Namespace) -> int:
     config = BenchConfig(
         args.task, tuple(m.strip() for m in args.methods.split(",") if m.strip()), args.trials,
         args.seed, args.test_dist, args.train_dist, args.pose, args.n_train,
-        (int(width), int(height)), args.depth_noise, args.drop, not args.no_oracle,
-        {f"{k}/{side}": v for side, specs in (("train", args.train_objects),
-                                              ("test", args.test_objects))
-         for k, v in (_split(s) for s in specs)})
+        resolution=(int(width), int(height)), depth_noise_m=args.depth_noise, drop=args.drop,
+        viewpoints=not args.no_viewpoints, oracle=not args.no_oracle,
+        objects={f"{k}/{side}": v for side, specs in (("train", args.train_objects),
+                                                      ("test", args.test_objects))
+                 for k, v in (_split(s) for s in specs)})
     bench = prepare(config, train, test)
     results = run_benchmark(bench, args.out, args.workers, progress=not args.quiet)
     summaries = summarize(results, config.rows)

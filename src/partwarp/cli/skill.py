@@ -47,10 +47,25 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                       help="the parent's segmented cloud, as --child")
     move.add_argument("--models", type=Path, help="category models folder (default: the one "
                       "the skill was learned with)")
+    move.add_argument("--camera", action="append", default=[], metavar="X,Y,Z",
+                      help="position (world, m) of a camera that made the clouds; repeat for "
+                      "each camera. The fits then also penalise surface where the cameras saw "
+                      "free space (e.g. a peg reconstructed too long)")
     move.add_argument("--seed", type=int, default=0)
     move.add_argument("--out", type=Path, required=True, help="placement JSON")
     move.add_argument("--force", action="store_true", help="overwrite an existing file")
     move.set_defaults(func=_transfer)
+
+
+def _camera(text: str) -> tuple[float, float, float]:
+    """A --camera value 'X,Y,Z' as three finite floats."""
+    try:
+        xyz = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3 or not np.all(np.isfinite(xyz)):
+        raise ValueError(f"--camera takes X,Y,Z (three numbers, metres), got {text!r}")
+    return xyz
 
 
 def _refuse_existing(path: Path, force: bool) -> None:
@@ -144,19 +159,20 @@ def _read_clouds(items: list[str], side: str) -> dict[str, np.ndarray]:
 
 
 def _transfer(args: argparse.Namespace) -> int:
-    from partwarp.skill import Skill, transfer
+    from partwarp.skill import Observation, Skill, transfer
     from partwarp.skill.demonstration import read_npz_with_meta
     from partwarp.skill.transfer import FORMAT_NAME, FORMAT_VERSION, SkillFileError
 
     _refuse_existing(args.out, args.force)
+    views = tuple(_camera(text) for text in args.camera)
     meta, _ = read_npz_with_meta(args.skill, FORMAT_NAME, FORMAT_VERSION, SkillFileError)
     folder = args.models or Path(meta.get("info", {}).get("models", ""))
     if not str(folder):
         raise ValueError(f"{args.skill} does not say where its models are: pass --models")
     skill = Skill.load(args.skill, _load_model(folder, meta["child_category"]),
                        _load_model(folder, meta["parent_category"]))
-    result = transfer(skill, _read_clouds(args.child, "child"),
-                      _read_clouds(args.parent, "parent"), rng=args.seed)
+    result = transfer(skill, Observation(_read_clouds(args.child, "child"), views),
+                      Observation(_read_clouds(args.parent, "parent"), views), rng=args.seed)
     record = {"skill": str(args.skill), "placement": result.placement.tolist(),
               "pre_placement": result.pre_placement.tolist(),
               "relations": [list(p) for p in result.relations],

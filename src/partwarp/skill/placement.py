@@ -10,10 +10,10 @@ the relations (and the fits); it gives the transfer's confidence.
 :func:`settle` then plays the final, guarded approach of a skill whose demonstration ends with
 the child resting on what lies ahead of it (a bowl set down on a mug; not a mug hung on a peg,
 which could slide on): the child comes in along the approach direction from ``SETTLE_BACK_M``
-before its placement and stops at its first contact with the parent (both as reconstructed and
-observed). Interaction points put the demonstrated contact where it was on the demonstration's
-objects; on a mug with a wider rim the bowl touches it higher up its side, and the relative
-pose alone sinks the bowl into the rim.
+before its placement and is released ``SETTLE_STANDOFF_M`` before its first contact with the
+parent (both as reconstructed and observed). Interaction points put the demonstrated contact
+where it was on the demonstration's objects; on a mug with a wider rim the bowl touches it
+higher up its side, and the relative pose alone sinks the bowl into the rim.
 """
 
 from __future__ import annotations
@@ -30,8 +30,11 @@ ICP_ITERATIONS = 30
 ICP_TRIM = 0.1  # share of the worst matches left out of each update (partial overlap, outliers)
 ICP_POINTS = 300  # observed points per part used by the fit
 CONFIDENCE_SCALE_M = 0.005  # residual at which confidence falls to 1/e
-SETTLE_BACK_M = 0.03  # how far before the placement the guarded approach starts
+SETTLE_BACK_M = 0.08  # how far before the placement the guarded approach starts: raw
+# placements of `wide` bowls sat up to 56 mm deep in the mug
 SETTLE_WIDTH_M = 0.002  # points this close across the approach direction collide
+SETTLE_STANDOFF_M = 0.003  # release this far before the first contact of the points: the
+# simulator's convex pieces bulge past the surface, and sampled surfaces meet late
 RESTING_M = 0.005  # a demonstration whose child can move no further than this along the
 # approach ends resting on the parent: its skill settles
 
@@ -59,6 +62,20 @@ def pose_distance(T_a: np.ndarray, T_b: np.ndarray) -> float:
     """Translation distance (m) plus rotation angle (rad) between two (4, 4) poses."""
     return float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]) + rotation_angle(T_a[:3, :3],
                                                                           T_b[:3, :3]))
+
+
+def relative_pose_error(T_a: np.ndarray, T_b: np.ndarray,
+                        points: np.ndarray) -> tuple[float, float]:
+    """How far apart two placements (4, 4) of a child put it: the distance (m) between the
+    centroid of ``points`` (n, 3; the child at its start) moved by each, and the angle (rad)
+    between their rotations.
+
+    This is the error of the child's pose relative to the parent. The placements' own
+    translations would add the rotation error times the child's distance from the world origin.
+    """
+    centre = np.asarray(points).mean(axis=0)[None]
+    return (float(np.linalg.norm(transform_points(T_a, centre) - transform_points(T_b, centre))),
+            rotation_angle(T_a[:3, :3], T_b[:3, :3]))
 
 
 def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.ndarray],
@@ -123,16 +140,20 @@ def free_travel(child_points: np.ndarray, parent_points: np.ndarray, approach: n
 
 
 def settle(placement: np.ndarray, child_points: np.ndarray, parent_points: np.ndarray,
-           approach: np.ndarray, back: float = SETTLE_BACK_M) -> tuple[np.ndarray, float]:
-    """The placement (4, 4) stopped at first contact on a straight approach; and the stop (m).
+           approach: np.ndarray, back: float = SETTLE_BACK_M,
+           standoff: float = SETTLE_STANDOFF_M) -> tuple[np.ndarray, float]:
+    """The placement (4, 4) stopped short of first contact on a straight approach; and the
+    stop (m).
 
     ``child_points`` (n, 3) at the placement; the child comes in along ``approach`` (3,) from
-    ``back`` before it (:func:`free_travel`). Returns the placement moved back by how far
-    the first contact is before it (``(placement, 0.0)`` when the way is clear).
+    ``back`` before it (:func:`free_travel`) and stops ``standoff`` before its first contact,
+    to be released there. Returns the placement moved back by how far it stopped short
+    (``(placement, 0.0)`` when the way is clear).
     """
     a = np.asarray(approach, dtype=np.float64)
     a = a / np.linalg.norm(a)
-    stop = back - free_travel(child_points - back * a, parent_points, a, back)
+    travel = free_travel(child_points - back * a, parent_points, a, back)
+    stop = 0.0 if travel >= back else back - max(travel - standoff, 0.0)
     settled = placement.copy()
     settled[:3, 3] -= stop * a
     return settled, stop

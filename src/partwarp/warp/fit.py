@@ -62,9 +62,10 @@ class FitOptions:
     points that a camera would see (facing it and first along their ray) must also lie near
     observed points, with total weight ``visible_weight`` and the worst ``visible_trim`` dropped:
     the one-sided Chamfer alone cannot tell a cup from the same cup upside down, nor penalise
-    surface invented where the cameras saw free space. Needs outward normals (models trained
-    from meshes) and a cloud that holds all the cameras saw of the part (a part hidden by
-    another part is not modelled).
+    surface invented where the cameras saw free space (a peg reconstructed longer than it is).
+    Needs outward normals (models trained from meshes) and a cloud that holds all the cameras
+    saw of the part (a part hidden by another part is not modelled). ``visible_points``: model
+    points (an even subset) tested for visibility, for speed.
     ``free_tilt`` (upright fits): the starts are upright, the final refinement turns about every
     axis: for a part whose tilt differs between objects more than its model can warp (a rack's
     peg, 25-35 degrees steep in training, 10-60 on new racks). ``roll_weight`` (per rad^2) holds
@@ -91,6 +92,7 @@ class FitOptions:
     viewpoints: tuple[tuple[float, float, float], ...] = ()
     visible_weight: float = 1.0
     visible_trim: float = 0.05
+    visible_points: int = 500
     free_tilt: bool = False
     roll_weight: float = 100.0
 
@@ -328,7 +330,11 @@ class _Problem:
         self.views = np.asarray(self.opt.viewpoints, dtype=np.float64).reshape(-1, 3)
         if len(self.views):
             self.x_tree = cKDTree(self.x)
-            self.spacing = float(np.median(cKDTree(self.base).query(self.base, k=2)[0][:, 1]))
+            # visibility is a coarse z-buffer: a subset of the model points is enough
+            step = max(1, n // self.opt.visible_points)
+            self.visible_idx = np.arange(0, n, step)
+            subset = self.base[self.visible_idx]
+            self.spacing = float(np.median(cKDTree(subset).query(subset, k=2)[0][:, 1]))
 
 
 def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s: float,
@@ -351,8 +357,10 @@ def _refine(problem: _Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_
         obs, mod, w, dist = _match(q + t, x, groups, opt.trim)
         chamfer_m = float(w @ dist)  # observed -> model only: the number callers judge by
         if len(problem.views):
-            obs, mod, w = _add_visible_matches(q + t, model.normals @ R.T, problem.x_tree,
-                                               problem.views, problem.spacing, obs, mod, w, opt)
+            idx = problem.visible_idx
+            obs, mod, w = _add_visible_matches(q[idx] + t, model.normals[idx] @ R.T,
+                                               problem.x_tree, problem.views, problem.spacing,
+                                               obs, mod, w, opt, idx)
         r = q[mod] + t - x[obs]  # (m, 3)
         # the warp's effect on normals is ignored: canonical normals, rotated
         normal = model.normals[mod] @ R.T  # (m, 3)
@@ -420,12 +428,12 @@ def _jacobian(qm: np.ndarray, comps: np.ndarray, R: np.ndarray, s: float, mode: 
 
 def _add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTree,
                          views: np.ndarray, spacing: float, obs: np.ndarray, mod: np.ndarray,
-                         w: np.ndarray, opt: FitOptions):
+                         w: np.ndarray, opt: FitOptions, index: np.ndarray):
     """Append (observed, model, weight) pairs for model points that a camera in ``views``
     (k, 3) sees.
 
-    ``points``, ``normals``: (N, 3) world model points and outward normals. Returns the
-    extended ``obs``, ``mod``, ``w``.
+    ``points``, ``normals``: (n, 3) world points and outward normals of the model points
+    ``index`` (n,). Returns the extended ``obs``, ``mod``, ``w``.
     """
     seen = np.unique(np.concatenate([_seen_from(points, normals, view, spacing)
                                      for view in views]))
@@ -434,7 +442,7 @@ def _add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTre
     d, j = x_tree.query(points[seen], k=1)
     n_keep = max(1, int(np.ceil((1.0 - opt.visible_trim) * len(seen))))
     kept = np.argpartition(d, n_keep - 1)[:n_keep]
-    return (np.concatenate([obs, j[kept]]), np.concatenate([mod, seen[kept]]),
+    return (np.concatenate([obs, j[kept]]), np.concatenate([mod, index[seen[kept]]]),
             np.concatenate([w, np.full(n_keep, opt.visible_weight / n_keep)]))
 
 
