@@ -1,4 +1,5 @@
-"""What every benchmark result file starts with: the command, date, machine and versions."""
+"""What every benchmark result file starts with (the command, date, machine and versions), and
+writing it."""
 
 from __future__ import annotations
 
@@ -28,3 +29,9 @@ def header(title: str, argv: list[str] | None) -> list[str]:
         f"Versions: partwarp {partwarp.__version__}, Python {platform.python_version()}, numpy "
         f"{np.__version__}, scipy {scipy.__version__}, trimesh {trimesh.__version__}", "",
     ]
+
+
+def write_lines(path: Path, lines: list[str]) -> None:
+    """Write a result file's Markdown lines, making its folder if needed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")

@@ -24,7 +24,7 @@ from partwarp.objects import get_family
 from partwarp.sim.world import World
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import header  # noqa: E402
+from common import header, write_lines  # noqa: E402
 
 SHIFTS_MM = (0, 2, 4, 8, 12)
 
@@ -74,8 +74,7 @@ def main(argv: list[str] | None = None) -> None:
                         f"| {task_name} | {i} | {mass:.3f} | {mm} | "
                         f"{outcome.penetration_m * 1e3:.1f} | {outcome.normal_force_n:.1f} | "
                         f"{outcome.failure or 'success'} | {outcome.paper_failure or 'success'} |")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_lines(args.out, lines)
     print("\n".join(lines))
 
 

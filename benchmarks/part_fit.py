@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-from common import header
+from common import header, write_lines
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
@@ -152,8 +152,7 @@ def main(argv: list[str] | None = None) -> int:
                     f"{s['orientation_deg']:.1f} ({s['orientation_p90']:.1f}) | "
                     f"{s['flipped']:.0%} | {s['chamfer_mm']:.2f} | {s['time_s']:.2f} |")
             print("\n".join(lines[-len(CONFIGS):]), flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_lines(args.out, lines)
     print(f"wrote {args.out}")
     return 0
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-from common import header
+from common import header, write_lines
 from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import make_pose
@@ -57,8 +57,7 @@ def main(argv: list[str] | None = None) -> int:
                 lines.append(f"| {family} | {dist} | {join} | {args.n} | {min(scores):.3f} | "
                              f"{np.median(scores):.3f} |")
                 print(lines[-1], flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_lines(args.out, lines)
     return 0
 
 

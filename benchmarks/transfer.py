@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from common import header
+from common import header, write_lines
 from tqdm import tqdm
 
 from partwarp.category import train_category
@@ -124,8 +124,7 @@ def main(argv: list[str] | None = None) -> int:
                      f"{cell(r['seen_mm'])} | {cell(r['seen_deg'])} | {cell(r['new_mm'])} | "
                      f"{(r['new_mm'] < 5).mean():.0%} | "
                      f"{np.median(r['time_s']):.2f} |")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_lines(args.out, lines)
     print("\n".join(lines))
     return 0
 
