@@ -24,6 +24,7 @@ from partwarp.bench import (
 from partwarp.bench.success import FAILURES
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
+from partwarp.sim.cameras import rndf_cameras
 from partwarp.sim.world import World
 
 pytest.importorskip("pybullet")
@@ -114,6 +115,17 @@ def test_a_few_trial_smoke_run_writes_resumable_results(tmp_path, bench):
     assert len(read_results(out, config)) == len(results)
     rates = {s.method: s for s in summarize(results, config.rows)}
     assert rates["oracle"].rate == 1.0 and rates["psw"].trials == 2
+
+
+def test_the_demonstration_is_what_the_cameras_saw(bench):
+    demo = bench.demo
+    assert demo.viewpoints == tuple(tuple(c.position.tolist())
+                                    for c in rndf_cameras(bench.config.resolution))
+    # partial clouds: the child's underside, on the table, is never seen (a tenth of the points
+    # of a complete mug or bowl would lie on it)
+    child = np.concatenate(list(demo.child.values()))
+    on_table = np.abs(child[:, 2] - bench.demo_scene.child_pose[2, 3]) < 0.001
+    assert on_table.mean() < 0.01
 
 
 def test_a_trial_depends_only_on_seed_and_index(world, bench):

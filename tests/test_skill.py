@@ -3,6 +3,8 @@ handle-on-peg relation is the one kept, and parts carry the skill to a mug whose
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -189,6 +191,11 @@ def test_demonstration_round_trips_through_its_file(demo, tmp_path):
     assert np.array_equal(back.transform, demo.transform)
     assert all(np.array_equal(back.child[n], demo.child[n]) for n in demo.child)
     assert np.allclose(back.approach, demo.approach)
+    assert back.viewpoints == ()  # complete clouds: no cameras
+    cameras = np.array([[0.5, 1.0, 1.2], [0.5, -1.0, 1.2]])
+    seen = dataclasses.replace(demo, viewpoints=cameras)
+    assert seen.viewpoints == tuple(map(tuple, cameras.tolist()))
+    assert Demonstration.load(seen.save(tmp_path / "seen.npz")).viewpoints == seen.viewpoints
 
 
 def test_skill_round_trips_and_transfers_the_same(demo, models, skills, tmp_path):
@@ -238,6 +245,8 @@ def test_rndf_file_imports_with_segmented_clouds(demo, tmp_path):
 def test_bad_demonstrations_give_clear_errors(demo, models):
     with pytest.raises(ValueError, match="identity"):
         Demonstration("mug", "rack", demo.child, demo.parent, np.eye(4))
+    with pytest.raises(ValueError, match="viewpoints contains 1 points with NaN"):
+        dataclasses.replace(demo, viewpoints=[[0.0, 1.0, np.nan]])
     lacking = Demonstration("mug", "rack", {"cup": demo.child["cup"]}, demo.parent,
                             demo.transform)
     with pytest.raises(ValueError, match=r"lacks part\(s\) \['handle'\]"):

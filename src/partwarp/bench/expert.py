@@ -11,18 +11,18 @@ accepts.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
-from partwarp.bench.tasks import Scene, Task, sample_scene
+from partwarp.bench.tasks import Scene, Task
 from partwarp.geometry import invert_pose, make_pose
-from partwarp.objects.base import PartObject
 from partwarp.sim.world import World
 from partwarp.skill import Demonstration
 
 RETREAT_STEP_M = 0.0005
 MAX_RETREAT_M = 0.05  # 2 cm left 18 of 300 `wide` bowls in the rim (the bowl on convex pieces)
 CLEAR_M = 5e-4  # penetration the oracle accepts: PyBullet reports up to ~0.2 mm at 2 mm clearance
-DEMO_POINTS = 1500
 
 
 def oracle_placement(world: World, task: Task, scene: Scene) -> np.ndarray:
@@ -45,20 +45,17 @@ def oracle_placement(world: World, task: Task, scene: Scene) -> np.ndarray:
     return expert @ invert_pose(scene.child_pose)  # nothing clears: the success check will say
 
 
-def expert_demonstration(world: World, task: Task, child: PartObject, parent: PartObject,
-                         rng: np.random.Generator) -> tuple[Demonstration, Scene]:
-    """A demonstration of ``task`` on a random scene of ``child`` and ``parent``.
-
-    Its clouds are ``DEMO_POINTS`` surface samples per part at the start poses (the scene is
-    returned so that the caller can check the placement in the simulator).
-    """
-    scene = sample_scene(child, parent, rng)
+def expert_demonstration(world: World, task: Task, scene: Scene,
+                         child_clouds: Mapping[str, np.ndarray],
+                         parent_clouds: Mapping[str, np.ndarray],
+                         viewpoints: tuple[tuple[float, float, float], ...] = ()
+                         ) -> Demonstration:
+    """A demonstration of ``task`` on ``scene``: the oracle's placement, with the objects as
+    the cameras at ``viewpoints`` saw them at their start poses (``child_clouds``,
+    ``parent_clouds``: part -> (n, 3) world points), as a robot sees a demonstration."""
     transform = oracle_placement(world, task, scene)
-    posed_parent = parent.transformed(scene.parent_pose)
-    approach = -task.clearing(posed_parent)[0]
+    approach = -task.clearing(scene.parent.transformed(scene.parent_pose))[0]
     return Demonstration(
-        child.category, parent.category,
-        child.transformed(scene.child_pose).sample_part_points(DEMO_POINTS, rng),
-        posed_parent.sample_part_points(DEMO_POINTS, rng), transform, tuple(approach),
-        {"expert": True, "task": task.name, "child": dict(child.params),
-         "parent": dict(parent.params)}), scene
+        scene.child.category, scene.parent.category, child_clouds, parent_clouds, transform,
+        tuple(approach), {"expert": True, "task": task.name, "child": dict(scene.child.params),
+                          "parent": dict(scene.parent.params)}, viewpoints)

@@ -175,7 +175,8 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     own_world = world is None
     world = World() if own_world else world
     try:
-        demo, scene = expert_demonstration(world, task, child, parent, rng)
+        scene = sample_scene(child, parent, rng)
+        demo = expert_demonstration(world, task, scene, *_observe(world, scene, config, rng))
         outcome = check_placement(world, task, scene, demo.transform)
     finally:
         if own_world:
@@ -269,15 +270,9 @@ def run_trial_details(bench: Bench, index: int, world: World,
     rng = np.random.default_rng([config.seed, index])
     child, parent = _draw_pair(bench, rng)
     scene = sample_scene(child, parent, rng, config.pose_mode)
-    world.reset()
-    bodies = [world.spawn(child, scene.child_pose, fixed=True),
-              world.spawn(parent, scene.parent_pose, fixed=True)]
     start = time.perf_counter()
-    cameras = rndf_cameras(config.resolution)
-    child_clouds, parent_clouds = observe(world, cameras, bodies, rng, config.depth_noise_m,
-                                          config.drop)
+    child_clouds, parent_clouds, views = _observe(world, scene, config, rng)
     observe_s = time.perf_counter() - start
-    views = tuple(tuple(c.position.tolist()) for c in cameras) if config.viewpoints else ()
     details = {}
     for row in rows:
         timings: dict[str, float] = {"observe_s": observe_s}
@@ -309,6 +304,21 @@ def run_trial_details(bench: Bench, index: int, world: World,
                                  None if moved is None else moved.settled_m)
         details[row] = RowDetails(result, placement, moved, outcome)
     return TrialDetails(index, scene, child_clouds, parent_clouds, details)
+
+
+def _observe(world: World, scene: Scene, config: BenchConfig, rng: np.random.Generator
+             ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
+                        tuple[tuple[float, float, float], ...]]:
+    """The scene's child and parent clouds as the four cameras see them at their start poses,
+    and the cameras' positions if the methods are to know them (``config.viewpoints``)."""
+    world.reset()
+    bodies = [world.spawn(scene.child, scene.child_pose, fixed=True),
+              world.spawn(scene.parent, scene.parent_pose, fixed=True)]
+    cameras = rndf_cameras(config.resolution)
+    child_clouds, parent_clouds = observe(world, cameras, bodies, rng, config.depth_noise_m,
+                                          config.drop)
+    views = tuple(tuple(c.position.tolist()) for c in cameras) if config.viewpoints else ()
+    return child_clouds, parent_clouds, views
 
 
 def _describe(exc: Exception) -> str:

@@ -2,8 +2,9 @@
 
 File format (``partwarp.demonstration``, version 1): one ``.npz`` without pickled objects,
 holding ``child/<part>`` and ``parent/<part>`` (n, 3) float64 start clouds (world frame,
-metres), ``transform`` (4, 4) float64 (A's start -> final pose, ``x_final = T @ x_start``) and
-``meta``: a JSON string ``{"format", "version", "child_category", "parent_category",
+metres), ``transform`` (4, 4) float64 (A's start -> final pose, ``x_final = T @ x_start``),
+optionally ``viewpoints`` (k, 3) float64 (world positions of the cameras that made the clouds)
+and ``meta``: a JSON string ``{"format", "version", "child_category", "parent_category",
 "approach", "info"}``. :func:`load_rndf` imports the relational-NDF demonstration files.
 """
 
@@ -38,7 +39,11 @@ class Demonstration:
     ``child`` / ``parent``: part name -> (n, 3) start clouds in the world frame; ``transform``
     (4, 4): moves A from its start to its final pose; ``approach`` (3,): unit direction A moves
     in during the last centimetres (world frame; default straight down), used for the
-    pre-placement pose; ``info``: JSON-friendly notes (source file, object parameters).
+    pre-placement pose; ``viewpoints``: positions (world) of the cameras that saw the clouds,
+    if known (empty for complete clouds or unknown cameras): learning then fits the
+    demonstration as transfers fit new objects, with the free-space term, so that both fits
+    err alike on what the cameras could not see; ``info``: JSON-friendly notes (source file,
+    object parameters).
     """
 
     child_category: str
@@ -48,6 +53,7 @@ class Demonstration:
     transform: np.ndarray
     approach: tuple[float, float, float] = DOWN
     info: Mapping[str, Any] = field(default_factory=dict)
+    viewpoints: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         for side, clouds in (("child", self.child), ("parent", self.parent)):
@@ -63,6 +69,9 @@ class Demonstration:
         a = np.asarray(self.approach, dtype=np.float64)
         if a.shape != (3,) or not np.isclose(np.linalg.norm(a), 1.0, atol=1e-6):
             raise ValueError(f"approach must be a unit 3-vector, got {self.approach!r}")
+        if len(self.viewpoints):  # stored as tuples, however given
+            views = check_points(self.viewpoints, "viewpoints")
+            object.__setattr__(self, "viewpoints", tuple(map(tuple, views.tolist())))
 
     def final_child(self) -> dict[str, np.ndarray]:
         """A's part clouds moved to the final pose (world frame)."""
@@ -77,6 +86,8 @@ class Demonstration:
                 "approach": [float(v) for v in self.approach], "info": dict(self.info)}
         arrays = {**{f"child/{n}": np.asarray(c, np.float64) for n, c in self.child.items()},
                   **{f"parent/{n}": np.asarray(c, np.float64) for n, c in self.parent.items()}}
+        if self.viewpoints:
+            arrays["viewpoints"] = np.asarray(self.viewpoints, np.float64)
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("wb") as f:  # a file object: np.savez would append ".npz" to the name
             np.savez_compressed(f, transform=np.asarray(self.transform, np.float64),
@@ -96,7 +107,7 @@ class Demonstration:
         try:
             return cls(meta["child_category"], meta["parent_category"], clouds["child"],
                        clouds["parent"], arrays["transform"], tuple(meta["approach"]),
-                       meta.get("info", {}))
+                       meta.get("info", {}), tuple(map(tuple, arrays.get("viewpoints", []))))
         except (KeyError, ValueError) as exc:
             raise DemonstrationFileError(f"{path}: not a valid demonstration ({exc})") from exc
 

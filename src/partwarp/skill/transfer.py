@@ -290,8 +290,10 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     for d in (demo, *extra_demos):
         _check_demo(d, child_model, parent_model)
     child_units, parent_units = unit_models(child_model, method), unit_models(parent_model, method)
-    child_fit = _fit(child_model, demo.child, method, mode, rng, options)
-    parent_fit = _fit(parent_model, demo.parent, method, mode, rng, options)
+    child_fit = _fit(child_model, Observation(demo.child, demo.viewpoints), method, mode, rng,
+                     options)
+    parent_fit = _fit(parent_model, Observation(demo.parent, demo.viewpoints), method, mode, rng,
+                      options)
     interactions, skipped = {}, []
     for c in child_fit.fits:
         final = dataclasses.replace(child_fit.fits[c], pose=demo.transform @ child_fit.fits[c].pose)
@@ -310,8 +312,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     if method.select and len(pairs) > 1:
         trials = [_reposed(d, rng) for d in (demo, *extra_demos) for _ in range(self_trials)]
         fitted = [(_fit(child_model, c, method, mode, rng, options),
-                   _fit(parent_model, p, method, mode, rng, options), unit_clouds(c, method), T)
-                  for c, p, T in trials]
+                   _fit(parent_model, p, method, mode, rng, options),
+                   unit_clouds(c.clouds, method), T) for c, p, T in trials]
 
         def score(relations: RelationSet) -> float:
             return float(np.mean([placement_error(
@@ -345,13 +347,16 @@ def _check_demo(demo: Demonstration, child_model: CategoryModel,
 
 
 def _reposed(demo: Demonstration, rng: np.random.Generator
-             ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
-    """Child clouds, parent clouds and the expected transform after random upright moves."""
+             ) -> tuple[Observation, Observation, np.ndarray]:
+    """The child and the parent as seen after random upright moves (each with its cameras, which
+    see it as they saw it before), and the expected transform."""
     moves = [make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)), [*rng.uniform(-0.1, 0.1, 2), 0.0])
              for _ in range(2)]
-    child = {n: transform_points(moves[0], c) for n, c in demo.child.items()}
-    parent = {n: transform_points(moves[1], c) for n, c in demo.parent.items()}
-    return child, parent, moves[1] @ demo.transform @ invert_pose(moves[0])
+    seen = [Observation({n: transform_points(move, c) for n, c in clouds.items()},
+                        tuple(map(tuple, transform_points(move, np.reshape(demo.viewpoints,
+                                                                           (-1, 3))))))
+            for move, clouds in zip(moves, (demo.child, demo.parent), strict=True)]
+    return seen[0], seen[1], moves[1] @ demo.transform @ invert_pose(moves[0])
 
 
 def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
