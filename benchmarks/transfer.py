@@ -2,7 +2,10 @@
 geometric placement error on new objects, and the time of one transfer.
 
 Mug on rack. Category models from 5 `train` objects each (default training settings); one
-scripted demonstration on `train` objects. Then, per method:
+scripted demonstration on `train` objects, given two ways: its complete clouds (surface samples,
+cameras unknown), or as the four cameras saw it, with their positions (as the simulated
+benchmark does; transfers then get the cameras' positions too). Then, per method and
+demonstration:
 
 - self: the demonstration's own objects in new random upright poses, (a) their demonstration
   clouds (complete) moved there, (b) seen afresh there by the four cameras; error of the child's
@@ -20,6 +23,7 @@ scripted demonstration on `train` objects. Then, per method:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -28,13 +32,20 @@ from common import header, write_lines
 from tqdm import tqdm
 
 from partwarp.category import train_category
-from partwarp.geometry import invert_pose, make_pose, transform_points, yaw_matrix
+from partwarp.geometry import (
+    invert_pose,
+    line_distance,
+    make_pose,
+    transform_points,
+    yaw_matrix,
+)
 from partwarp.objects import get_family
 from partwarp.observe import observe, orbit_camera
-from partwarp.skill import hang_mug, learn_skill, transfer
+from partwarp.skill import Observation, hang_mug, learn_skill, transfer
 from partwarp.skill.placement import relative_pose_error
 
 METHODS = ("psw", "iw")
+DEMOS = ("complete clouds", "seen by the cameras")
 CAMERA_YAWS = (20.0, 160.0, 210.0, 330.0)
 
 
@@ -43,22 +54,35 @@ def random_pose(rng: np.random.Generator, y_range: tuple[float, float]) -> np.nd
                      [rng.uniform(0.4, 0.5), rng.uniform(*y_range), 0.0])
 
 
-def four_views(obj, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """Fused part-labelled clouds of ``obj`` (world frame) from four cameras around it."""
-    meshes = {n: p.mesh for n, p in obj.parts.items()}
-    focus = obj.mesh().bounds.mean(axis=0)
-    views = [observe(meshes, orbit_camera(focus, 0.9, yaw, 25.0), rng, max_points=600)
-             for yaw in CAMERA_YAWS]
-    return {n: np.concatenate([v[n] for v in views]) for n in meshes}
+def four_views(mug, rack, rng: np.random.Generator) -> tuple[Observation, Observation]:
+    """What four cameras around the scene see of the posed mug and rack (fused, part-labelled
+    world clouds, each object hiding the other where it does), with the cameras' positions."""
+    meshes = {n: p.mesh for obj in (mug, rack) for n, p in obj.parts.items()}
+    focus = 0.5 * (mug.mesh().bounds.mean(axis=0) + rack.mesh().bounds.mean(axis=0))
+    cameras = [orbit_camera(focus, 1.0, yaw, 25.0) for yaw in CAMERA_YAWS]
+    views = [observe(meshes, camera, rng, max_points=600) for camera in cameras]
+    positions = tuple(tuple(c.position) for c in cameras)
+    return tuple(Observation({n: np.concatenate([v[n] for v in views]) for n in obj.parts},
+                             positions) for obj in (mug, rack))
+
+
+def seen(observation: Observation, cameras_known: bool) -> Observation:
+    """The observation, without its cameras' positions unless they are known."""
+    return observation if cameras_known else Observation(observation.clouds)
 
 
 def peg_error(placement: np.ndarray, mug, rack) -> float:
     """Distance (m) of the placed handle-opening centre from the peg's axis."""
     opening = transform_points(placement, mug.frames["handle_opening"][None, :3, 3])[0]
     base, tip = rack.frames["peg_base"][:3, 3], rack.frames["peg_tip"][:3, 3]
-    axis = (tip - base) / np.linalg.norm(tip - base)
-    v = opening - base
-    return float(np.linalg.norm(v - (v @ axis) * axis))
+    return float(line_distance(opening, base, tip - base)[0])
+
+
+def _moved(clouds: dict[str, np.ndarray], move: np.ndarray,
+           viewpoints: tuple[tuple[float, float, float], ...]) -> Observation:
+    """Clouds and their cameras moved rigidly together: the same view of the object elsewhere."""
+    return Observation({n: transform_points(move, c) for n, c in clouds.items()},
+                       tuple(map(tuple, transform_points(move, np.reshape(viewpoints, (-1, 3))))))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,54 +97,65 @@ def main(argv: list[str] | None = None) -> int:
     models = (train_category(mugs, rng, progress=True), train_category(racks, rng, progress=True))
     demo_mug, demo_rack = mugs[0], racks[0]
     mug_start, rack_pose = random_pose(rng, (-0.3, -0.2)), random_pose(rng, (0.075, 0.2))
-    demo = hang_mug(demo_mug, demo_rack, mug_start, rack_pose, rng)
-    skills = {m: learn_skill(demo, *models, method=m, rng=args.seed) for m in METHODS}
-    results = {m: {k: [] for k in ("self_mm", "self_deg", "seen_mm", "seen_deg", "new_mm",
-                                   "time_s")} for m in METHODS}
+    complete = hang_mug(demo_mug, demo_rack, mug_start, rack_pose, rng)
+    child_seen, parent_seen = four_views(demo_mug.transformed(mug_start),
+                                         demo_rack.transformed(rack_pose), rng)
+    demos = {DEMOS[0]: complete,
+             DEMOS[1]: dataclasses.replace(complete, child=child_seen.clouds,
+                                           parent=parent_seen.clouds,
+                                           viewpoints=child_seen.viewpoints)}
+    rows = [(m, d) for m in METHODS for d in DEMOS]
+    skills = {(m, d): learn_skill(demos[d], *models, method=m, rng=args.seed) for m, d in rows}
+    results = {row: {k: [] for k in ("self_mm", "self_deg", "seen_mm", "seen_deg", "new_mm",
+                                     "time_s")} for row in rows}
     for i in tqdm(range(args.trials), desc="trials"):
         trial = np.random.default_rng([args.seed, i])
-        # the demonstration's own objects in new poses: complete clouds
+        # the demonstration's own objects in new poses, their demonstration clouds moved there
         moves = [random_pose(trial, (-0.3, -0.2)), random_pose(trial, (0.075, 0.2))]
-        child = {n: transform_points(moves[0] @ invert_pose(mug_start), c)
-                 for n, c in demo.child.items()}
-        parent = {n: transform_points(moves[1] @ invert_pose(rack_pose), c)
-                  for n, c in demo.parent.items()}
-        expected = moves[1] @ invert_pose(rack_pose) @ demo.transform @ mug_start @ invert_pose(
-            moves[0])
+        expected = moves[1] @ invert_pose(rack_pose) @ complete.transform @ mug_start @ (
+            invert_pose(moves[0]))
+        moved = {d: tuple(_moved(clouds, move @ invert_pose(start), demos[d].viewpoints)
+                          for clouds, move, start in ((demos[d].child, moves[0], mug_start),
+                                                      (demos[d].parent, moves[1], rack_pose)))
+                 for d in DEMOS}
         # the same objects at the same new poses, seen afresh by the cameras
-        own_clouds = (four_views(demo_mug.transformed(moves[0]), trial),
-                      four_views(demo_rack.transformed(moves[1]), trial))
+        own_clouds = four_views(demo_mug.transformed(moves[0]), demo_rack.transformed(moves[1]),
+                                trial)
         # new wide objects, seen by four cameras
         mug = get_family("mug").sample("wide", trial).transformed(random_pose(trial, (-0.3, -0.2)))
         rack = get_family("rack").sample("wide", trial).transformed(
             random_pose(trial, (0.075, 0.2)))
-        mug_clouds, rack_clouds = four_views(mug, trial), four_views(rack, trial)
-        for m in METHODS:
-            for key, (c, p) in (("self", (child, parent)), ("seen", own_clouds)):
-                own = transfer(skills[m], c, p, rng=i + 1).placement
-                mm, rad = relative_pose_error(own, expected, np.concatenate(list(c.values())))
-                results[m][f"{key}_mm"].append(1e3 * mm)
-                results[m][f"{key}_deg"].append(np.degrees(rad))
-            new = transfer(skills[m], mug_clouds, rack_clouds, rng=i + 1)
-            results[m]["new_mm"].append(1e3 * peg_error(new.placement, mug, rack))
-            results[m]["time_s"].append(new.timings["total_s"])
+        mug_clouds, rack_clouds = four_views(mug, rack, trial)
+        for m, d in rows:
+            known = d == DEMOS[1]
+            for key, (c, p) in (("self", moved[d]), ("seen", own_clouds)):
+                own = transfer(skills[m, d], seen(c, known), seen(p, known), rng=i + 1).placement
+                mm, rad = relative_pose_error(own, expected,
+                                              np.concatenate(list(c.clouds.values())))
+                results[m, d][f"{key}_mm"].append(1e3 * mm)
+                results[m, d][f"{key}_deg"].append(np.degrees(rad))
+            new = transfer(skills[m, d], seen(mug_clouds, known), seen(rack_clouds, known),
+                           rng=i + 1)
+            results[m, d]["new_mm"].append(1e3 * peg_error(new.placement, mug, rack))
+            results[m, d]["time_s"].append(new.timings["total_s"])
     lines = [
         *header("One-shot transfer, mug on rack (no simulator)", argv),
         "Relations chosen: " + "; ".join(
-            f"{m}: {', '.join(f'{c}-{p}' for c, p in skills[m].relations)}" for m in METHODS),
+            f"{m} ({d}): {', '.join(f'{c}-{p}' for c, p in skills[m, d].relations)}"
+            for m, d in rows),
         "", f"{args.trials} trials; medians (p90).", "",
-        "| method | own objects, new poses, demo clouds: mm | degrees | own objects seen afresh: "
-        "mm | degrees | new wide objects: opening to peg axis mm | share within 5 mm "
-        "| transfer s |",
-        "|---|---|---|---|---|---|---|---|",
+        "| method | demonstration | own objects, new poses, demo clouds: mm | degrees | own "
+        "objects seen afresh: mm | degrees | new wide objects: opening to peg axis mm | share "
+        "within 5 mm | transfer s |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for m in METHODS:
-        r = {k: np.array(v) for k, v in results[m].items()}
+    for m, d in rows:
+        r = {k: np.array(v) for k, v in results[m, d].items()}
 
         def cell(a: np.ndarray) -> str:
             return f"{np.median(a):.1f} ({np.percentile(a, 90):.1f})"
 
-        lines.append(f"| {m} | {cell(r['self_mm'])} | {cell(r['self_deg'])} | "
+        lines.append(f"| {m} | {d} | {cell(r['self_mm'])} | {cell(r['self_deg'])} | "
                      f"{cell(r['seen_mm'])} | {cell(r['seen_deg'])} | {cell(r['new_mm'])} | "
                      f"{(r['new_mm'] < 5).mean():.0%} | "
                      f"{np.median(r['time_s']):.2f} |")

@@ -61,6 +61,8 @@ def test_learn_then_transfer_from_saved_clouds(workspace, capsys):
      "PART=FILE"),
     (["skill", "transfer", "SKILL", "--child", "cup=c.ply", "--parent", "PARENT", "--camera",
       "1,2", "--out", "p.json"], "--camera takes X,Y,Z"),
+    (["skill", "learn", "--demo", "demo.npz", "--models", "models", "--camera", "1,2,x",
+      "--out", "s.npz"], "--camera takes X,Y,Z"),
 ])
 def test_bad_arguments_are_named(workspace, monkeypatch, capsys, argv, message):
     monkeypatch.chdir(workspace)

@@ -11,6 +11,7 @@ import pytest
 from partwarp.category import train_category
 from partwarp.geometry import (
     invert_pose,
+    line_distance,
     make_pose,
     nearest_distances,
     transform_points,
@@ -68,9 +69,7 @@ def skills(demo, models):
 def _peg_distance(point: np.ndarray, rack_frames: dict) -> float:
     """Distance of a point to the peg's axis (m)."""
     base, tip = rack_frames["peg_base"][:3, 3], rack_frames["peg_tip"][:3, 3]
-    axis = (tip - base) / np.linalg.norm(tip - base)
-    v = point - base
-    return float(np.linalg.norm(v - (v @ axis) * axis))
+    return float(line_distance(point, base, tip - base)[0])
 
 
 def test_expert_hangs_the_mug_on_the_peg_clear_of_rack(objects, demo):

@@ -85,6 +85,15 @@ def frame_from_axis(origin: np.ndarray, axis: np.ndarray) -> np.ndarray:
     return make_pose(np.column_stack([x, y, z]), origin)
 
 
+def line_distance(points: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """(n,) distance of every point of ``points`` (n, 3) to the line through ``origin`` (3,)
+    along ``direction`` (3,, any length)."""
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    v = np.atleast_2d(points) - origin
+    return np.linalg.norm(v - np.outer(v @ d, d), axis=1)
+
+
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     """Angle in radians of the rotation that takes ``R_a`` to ``R_b``."""
     cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0

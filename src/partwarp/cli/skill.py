@@ -33,6 +33,7 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                        "psw-no-labels")
     learn.add_argument("--child-category", help="child category of an R-NDF file (e.g. mug)")
     learn.add_argument("--parent-category", help="parent category of an R-NDF file (e.g. rack)")
+    _add_camera_option(learn, "the demonstration's clouds (overrides those its file holds)")
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--out", type=Path, required=True, help="skill .npz")
     learn.add_argument("--force", action="store_true", help="overwrite an existing file")
@@ -47,14 +48,18 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                       help="the parent's segmented cloud, as --child")
     move.add_argument("--models", type=Path, help="category models folder (default: the one "
                       "the skill was learned with)")
-    move.add_argument("--camera", action="append", default=[], metavar="X,Y,Z",
-                      help="position (world, m) of a camera that made the clouds; repeat for "
-                      "each camera. The fits then also penalise surface where the cameras saw "
-                      "free space (e.g. a peg reconstructed too long)")
+    _add_camera_option(move, "the clouds")
     move.add_argument("--seed", type=int, default=0)
     move.add_argument("--out", type=Path, required=True, help="placement JSON")
     move.add_argument("--force", action="store_true", help="overwrite an existing file")
     move.set_defaults(func=_transfer)
+
+
+def _add_camera_option(parser: argparse.ArgumentParser, clouds: str) -> None:
+    parser.add_argument("--camera", action="append", default=[], metavar="X,Y,Z",
+                        help=f"position (world, m) of a camera that made {clouds}; repeat for "
+                        "each camera. The fits then also penalise surface where the cameras saw "
+                        "free space (e.g. a peg reconstructed too long)")
 
 
 def _camera(text: str) -> tuple[float, float, float]:
@@ -124,6 +129,8 @@ def _learn(args: argparse.Namespace) -> int:
 
     _refuse_existing(args.out, args.force)
     demo = _load_demo(args)
+    if args.camera:
+        demo = dataclasses.replace(demo, viewpoints=tuple(_camera(t) for t in args.camera))
     child = _load_model(args.models, demo.child_category)
     parent = _load_model(args.models, demo.parent_category)
     skill = learn_skill(demo, child, parent, method=args.method, rng=args.seed)

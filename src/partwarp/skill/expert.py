@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from partwarp.geometry import invert_pose, make_pose, transform_points
+from partwarp.geometry import invert_pose, line_distance, make_pose, transform_points
 from partwarp.objects.base import PartObject
 from partwarp.skill.demonstration import DOWN, Demonstration
 
@@ -36,7 +36,7 @@ def hang_mug_pose(mug: PartObject, rack: PartObject, along: float = HANG_ALONG) 
     pose = make_pose(R, base + along * (tip - base) - R @ opening)
     # centre the peg in the real gap between handle and wall (the opening frame sits at the
     # mid-height gap of the untapered loop): move the mug along ``up`` by half the imbalance
-    gaps = [_axis_distance(transform_points(pose, _surface(mug.parts[n].mesh)), base, axis).min()
+    gaps = [line_distance(transform_points(pose, _surface(mug.parts[n].mesh)), base, axis).min()
             for n in ("handle", "cup")]
     return make_pose(None, 0.5 * (gaps[1] - gaps[0]) * up) @ pose
 
@@ -44,12 +44,6 @@ def hang_mug_pose(mug: PartObject, rack: PartObject, along: float = HANG_ALONG) 
 def _surface(mesh: trimesh.Trimesh) -> np.ndarray:
     """(SURFACE_SAMPLES, 3) fixed surface samples (the same mesh always gives the same pose)."""
     return trimesh.sample.sample_surface(mesh, SURFACE_SAMPLES, seed=0)[0]
-
-
-def _axis_distance(points: np.ndarray, origin: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """(n,) distance of every point to the line through ``origin`` along unit ``axis``."""
-    v = points - origin
-    return np.linalg.norm(v - np.outer(v @ axis, axis), axis=1)
 
 
 def bowl_on_mug_pose(bowl: PartObject, mug: PartObject) -> np.ndarray:
