@@ -36,6 +36,7 @@ from partwarp.skill.placement import (
     relative_pose_error,
     settle,
 )
+from partwarp.skill.selection import select_relations
 
 
 def _pose(yaw: float, x: float, y: float) -> np.ndarray:
@@ -140,6 +141,21 @@ def test_pairs_without_contact_are_recorded_and_skipped(skills):
 def test_relation_selection_keeps_handle_on_branch(skills):
     assert ("handle", "branch") in skills["psw"].relations
     assert skills["iw"].relations == (("whole", "whole"),)
+
+
+@pytest.mark.parametrize(("scores", "chosen"), [
+    # bowl on mug as measured: self-transfers cannot tell the sets apart, so the one relation
+    # whose parts touched wins, not the lowest score (both) nor the other single (the handle)
+    ({("cup",): 3.263, ("handle",): 3.269, ("cup", "handle"): 3.246}, ("cup",)),
+    # mug on rack: the handle's relation is clearly best although its parts are further apart
+    ({("cup",): 3.61, ("handle",): 0.601, ("cup", "handle"): 1.222}, ("handle",)),
+])
+def test_relation_selection_prefers_few_touching_relations_among_ties(scores, chosen):
+    pairs = [("child", "cup"), ("child", "handle")]
+    gap = {pairs[0]: 0.0005, pairs[1]: 0.0067}
+    named = {tuple(("child", p) for p in key): v for key, v in scores.items()}
+    relations, tried = select_relations(pairs, named.__getitem__, gap)
+    assert relations == tuple(("child", p) for p in chosen) and tried == named
 
 
 def test_transfer_to_own_objects_in_new_poses_reproduces_demo(demo, skills):

@@ -44,6 +44,12 @@ class InteractionPoints:
     anchors: np.ndarray
     offsets: np.ndarray
 
+    @property
+    def gap_m(self) -> float:
+        """Closest approach of the parent-side points to the child part (m, before the fit's
+        scale; ``offsets[:, 0]`` lead from the nearest anchor): about 0 for parts in contact."""
+        return float(np.linalg.norm(self.offsets[:, 0], axis=1).min())
+
     def child_points(self, model: ShapeModel, fit: Fit) -> np.ndarray:
         """(m, 3) world positions of the virtual points on the fitted child part."""
         canonical = surface_points(model, fit.latent)

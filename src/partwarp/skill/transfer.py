@@ -320,7 +320,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
                 _place(parts, relations, cf, pf, obs, rng)[0].transform, T,
                 np.concatenate(list(obs.values()))[::4]) for cf, pf, obs, T in fitted]))
 
-        relations, scores = select_relations(pairs, score)
+        relations, scores = select_relations(pairs, score,
+                                             {p: interactions[p].gap_m for p in pairs})
     else:
         relations, scores = pairs, {}
     anchor_pose = parent_fit.fits[relations[0][1]].pose
