@@ -40,13 +40,12 @@ from partwarp.geometry import (
     yaw_matrix,
 )
 from partwarp.objects import get_family
-from partwarp.observe import observe, orbit_camera
+from partwarp.observe import observe_objects
 from partwarp.skill import Observation, hang_mug, learn_skill, transfer
 from partwarp.skill.placement import relative_pose_error
 
 METHODS = ("psw", "iw")
 DEMOS = ("complete clouds", "seen by the cameras")
-CAMERA_YAWS = (20.0, 160.0, 210.0, 330.0)
 
 
 def random_pose(rng: np.random.Generator, y_range: tuple[float, float]) -> np.ndarray:
@@ -55,15 +54,9 @@ def random_pose(rng: np.random.Generator, y_range: tuple[float, float]) -> np.nd
 
 
 def four_views(mug, rack, rng: np.random.Generator) -> tuple[Observation, Observation]:
-    """What four cameras around the scene see of the posed mug and rack (fused, part-labelled
-    world clouds, each object hiding the other where it does), with the cameras' positions."""
-    meshes = {n: p.mesh for obj in (mug, rack) for n, p in obj.parts.items()}
-    focus = 0.5 * (mug.mesh().bounds.mean(axis=0) + rack.mesh().bounds.mean(axis=0))
-    cameras = [orbit_camera(focus, 1.0, yaw, 25.0) for yaw in CAMERA_YAWS]
-    views = [observe(meshes, camera, rng, max_points=600) for camera in cameras]
-    positions = tuple(tuple(c.position) for c in cameras)
-    return tuple(Observation({n: np.concatenate([v[n] for v in views]) for n in obj.parts},
-                             positions) for obj in (mug, rack))
+    """The posed mug and rack as four cameras around the scene see them, with the cameras."""
+    clouds, cameras = observe_objects([mug, rack], rng)
+    return Observation(clouds[0], cameras), Observation(clouds[1], cameras)
 
 
 def seen(observation: Observation, cameras_known: bool) -> Observation:

@@ -12,6 +12,7 @@ from partwarp.cli import main
 from partwarp.clouds import save_cloud
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
+from partwarp.skill import Demonstration
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +53,19 @@ def test_learn_then_transfer_from_saved_clouds(workspace, capsys):
     assert np.linalg.norm(offset - (offset @ axis) * axis) < 0.02
     assert "placement" in capsys.readouterr().out
     assert main(argv) == 2  # the placement file exists: not overwritten without --force
+
+
+def test_a_demonstration_seen_by_cameras_keeps_their_positions(workspace, tmp_path):
+    out = tmp_path / "seen.npz"
+    assert main(["skill", "demo", "--seen", "--out", str(out)]) == 0
+    seen, complete = Demonstration.load(out), Demonstration.load(workspace / "demo.npz")
+    assert len(seen.viewpoints) == 4 and complete.viewpoints == ()
+    assert np.allclose(seen.transform, complete.transform)  # the same scene and placement
+
+    def on_table(demo):  # share of the mug's points on its underside (the mug stands at z = 0)
+        return np.mean(np.concatenate(list(demo.child.values()))[:, 2] < 0.001)
+
+    assert on_table(seen) < 0.01 < on_table(complete)
 
 
 @pytest.mark.parametrize(("argv", "message"), [

@@ -15,12 +15,18 @@ viewing ray.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
 from scipy.ndimage import minimum_filter
+
+if TYPE_CHECKING:
+    from partwarp.objects.base import PartObject
+
+RNDF_YAWS = (20.0, 160.0, 210.0, 330.0)  # azimuths (deg) of the R-NDF layout's four cameras
 
 
 @dataclass(frozen=True)
@@ -123,3 +129,22 @@ def observe(
     rays /= np.linalg.norm(rays, axis=1, keepdims=True)
     noisy = pts[visible] + rays * rng.normal(scale=noise_std, size=(len(visible), 1))
     return {name: noisy[lab[visible] == i] for i, name in enumerate(names)}
+
+
+def observe_objects(objects: Sequence[PartObject], rng: np.random.Generator,
+                    distance: float = 1.0, elevation_deg: float = 25.0,
+                    yaws: Sequence[float] = RNDF_YAWS, max_points: int | None = 600,
+                    noise_std: float = 0.001
+                    ) -> tuple[list[dict[str, np.ndarray]], tuple[tuple[float, ...], ...]]:
+    """What cameras around the posed ``objects`` (world frame) see of each: one fused
+    ``{part: (n, 3)}`` per object (the objects hide each other where they do; a part no camera
+    saw is absent), and the cameras' positions. The cameras look at the centre of the objects'
+    bounding boxes from ``distance`` m at ``elevation_deg``, one per azimuth in ``yaws``."""
+    meshes = {f"{i}/{n}": p.mesh for i, obj in enumerate(objects) for n, p in obj.parts.items()}
+    focus = np.mean([obj.mesh().bounds.mean(axis=0) for obj in objects], axis=0)
+    cameras = [orbit_camera(focus, distance, yaw, elevation_deg) for yaw in yaws]
+    views = [observe(meshes, c, rng, noise_std=noise_std, max_points=max_points)
+             for c in cameras]
+    clouds = [{n: np.concatenate([v[f"{i}/{n}"] for v in views]) for n in obj.parts
+               if sum(len(v[f"{i}/{n}"]) for v in views)} for i, obj in enumerate(objects)]
+    return clouds, tuple(c.position for c in cameras)

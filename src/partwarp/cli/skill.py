@@ -19,6 +19,10 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     demo = sub.add_parser("demo", help="write a scripted demonstration on built-in objects")
     demo.add_argument("--task", choices=sorted(TASKS), default="mug-on-rack")
     demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seen", action="store_true",
+                      help="store what four cameras around the scene see (partial clouds, "
+                      "R-NDF layout) with their positions, not complete surface samples: learn "
+                      "from this to transfer to clouds from cameras")
     demo.add_argument("--out", type=Path, required=True, help="demonstration .npz")
     demo.add_argument("--force", action="store_true", help="overwrite an existing file")
     demo.set_defaults(func=_demo)
@@ -94,8 +98,16 @@ def _demo(args: argparse.Namespace) -> int:
                             [rng.uniform(0.4, 0.5), rng.uniform(0.075, 0.2), 0.0])
     expert = hang_mug if args.task == "mug-on-rack" else bowl_on_mug
     demo = expert(child, parent, child_start, parent_pose, rng)
+    if args.seen:
+        from partwarp.observe import observe_objects
+
+        clouds, cameras = observe_objects([child.transformed(child_start),
+                                           parent.transformed(parent_pose)], rng)
+        demo = dataclasses.replace(demo, child=clouds[0], parent=clouds[1], viewpoints=cameras)
     demo.save(args.out)
-    print(f"wrote {args.out}: {args.task} demonstration on train objects (seed {args.seed})")
+    seen = "as four cameras saw it" if args.seen else "complete clouds"
+    print(f"wrote {args.out}: {args.task} demonstration on train objects (seed {args.seed}, "
+          f"{seen})")
     return 0
 
 
