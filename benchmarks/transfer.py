@@ -71,13 +71,6 @@ def peg_error(placement: np.ndarray, mug, rack) -> float:
     return float(line_distance(opening, base, tip - base)[0])
 
 
-def _moved(clouds: dict[str, np.ndarray], move: np.ndarray,
-           viewpoints: tuple[tuple[float, float, float], ...]) -> Observation:
-    """Clouds and their cameras moved rigidly together: the same view of the object elsewhere."""
-    return Observation({n: transform_points(move, c) for n, c in clouds.items()},
-                       tuple(map(tuple, transform_points(move, np.reshape(viewpoints, (-1, 3))))))
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--trials", type=int, default=30)
@@ -107,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         moves = [random_pose(trial, (-0.3, -0.2)), random_pose(trial, (0.075, 0.2))]
         expected = moves[1] @ invert_pose(rack_pose) @ complete.transform @ mug_start @ (
             invert_pose(moves[0]))
-        moved = {d: tuple(_moved(clouds, move @ invert_pose(start), demos[d].viewpoints)
+        moved = {d: tuple(Observation(clouds, demos[d].viewpoints).moved(move @ invert_pose(start))
                           for clouds, move, start in ((demos[d].child, moves[0], mug_start),
                                                       (demos[d].parent, moves[1], rack_pose)))
                  for d in DEMOS}

@@ -220,6 +220,12 @@ class Observation:
     clouds: Mapping[str, np.ndarray]
     viewpoints: tuple[tuple[float, float, float], ...] = ()
 
+    def moved(self, pose: np.ndarray) -> Observation:
+        """The same view of the object moved rigidly by ``pose`` (4, 4), its cameras with it."""
+        views = transform_points(pose, np.reshape(self.viewpoints, (-1, 3)))
+        return Observation({n: transform_points(pose, c) for n, c in self.clouds.items()},
+                           tuple(map(tuple, views.tolist())))
+
 
 def as_observation(seen: Observation | Mapping[str, np.ndarray]) -> Observation:
     """An :class:`Observation` of bare clouds (cameras unknown) as is."""
@@ -353,11 +359,9 @@ def _reposed(demo: Demonstration, rng: np.random.Generator
     see it as they saw it before), and the expected transform."""
     moves = [make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)), [*rng.uniform(-0.1, 0.1, 2), 0.0])
              for _ in range(2)]
-    seen = [Observation({n: transform_points(move, c) for n, c in clouds.items()},
-                        tuple(map(tuple, transform_points(move, np.reshape(demo.viewpoints,
-                                                                           (-1, 3))))))
-            for move, clouds in zip(moves, (demo.child, demo.parent), strict=True)]
-    return seen[0], seen[1], moves[1] @ demo.transform @ invert_pose(moves[0])
+    child, parent = (Observation(clouds, demo.viewpoints).moved(move)
+                     for move, clouds in zip(moves, (demo.child, demo.parent), strict=True))
+    return child, parent, moves[1] @ demo.transform @ invert_pose(moves[0])
 
 
 def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
