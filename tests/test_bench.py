@@ -118,14 +118,21 @@ def test_a_few_trial_smoke_run_writes_resumable_results(tmp_path, bench):
 
 
 def test_the_demonstration_is_what_the_cameras_saw(bench):
-    demo = bench.demo
+    demo = bench.lessons[0].demo
     assert demo.viewpoints == tuple(tuple(c.position.tolist())
                                     for c in rndf_cameras(bench.config.resolution))
     # partial clouds: the child's underside, on the table, is never seen (a tenth of the points
     # of a complete mug or bowl would lie on it)
     child = np.concatenate(list(demo.child.values()))
-    on_table = np.abs(child[:, 2] - bench.demo_scene.child_pose[2, 3]) < 0.001
+    on_table = np.abs(child[:, 2] - bench.lessons[0].scene.child_pose[2, 3]) < 0.001
     assert on_table.mean() < 0.01
+
+
+def test_skills_settle_on_a_set_down_bowl_and_not_on_a_hung_mug(bench):
+    lesson = bench.lessons[0]
+    rests = bench.config.task == "bowl-on-mug"
+    assert [s.settle for s in lesson.skills.values()] == [rests, rests]
+    assert lesson.decisions()["iw"] == {"settle": rests, "relations": [["whole", "whole"]]}
 
 
 def test_a_trial_depends_only_on_seed_and_index(world, bench):
@@ -133,6 +140,57 @@ def test_a_trial_depends_only_on_seed_and_index(world, bench):
     assert first.child == again.child and first.parent == again.parent
     assert (first.success, first.failure, first.confidence) == (again.success, again.failure,
                                                                 again.confidence)
+
+
+@pytest.fixture(scope="module")
+def two_demos():
+    config = BenchConfig("bowl-on-mug", methods=("psw",), trials=4, seed=0, test_dist="train",
+                         demos=2)
+    return prepare(config, **SMALL_MODELS)
+
+
+def test_trials_are_split_among_the_demonstrations_and_summarised_per_demonstration(
+        tmp_path, two_demos):
+    out = tmp_path / "trials.jsonl"
+    results = run_benchmark(two_demos, out, progress=False)
+    assert [(r.trial, r.demo) for r in results if r.method == "psw"] == [(0, 0), (1, 1), (2, 0),
+                                                                          (3, 1)]
+    assert [json.loads(line)["demo"] for line in out.read_text().splitlines()[1:]] == [
+        r.demo for r in read_results(out)]
+    # the two demonstrations were drawn apart: other training objects, another scene
+    first, second = two_demos.lessons
+    assert first.demo.info["child"] != second.demo.info["child"]
+    assert not np.allclose(first.scene.parent_pose, second.scene.parent_pose)
+    psw = summarize(results, two_demos.config.rows)[0]
+    per_demo = [np.mean([r.success for r in results if r.method == "psw" and r.demo == d])
+                for d in (0, 1)]
+    assert psw.demo_rates == tuple(per_demo) and psw.worst_demo_rate == min(per_demo)
+    assert psw.demo_spread == pytest.approx(np.std(per_demo))
+    # the oracle centres the bowl on the rim to within a millimetre
+    oracle = [r for r in results if r.method == "oracle"]
+    assert all(r.offset_m is not None and r.offset_m < 0.001 for r in oracle)
+    assert summarize(results, two_demos.config.rows)[1].median_offset_m < 0.001
+
+
+def test_an_interrupted_run_over_demonstrations_resumes_to_the_same_results(tmp_path, two_demos):
+    whole = run_benchmark(two_demos, tmp_path / "whole.jsonl", progress=False)
+    out = tmp_path / "interrupted.jsonl"
+    run_benchmark(two_demos, out, progress=False)
+    lines = out.read_text().splitlines()
+    out.write_text("\n".join(lines[:4]) + "\n")  # the config line and three rows survived
+    resumed = run_benchmark(two_demos, out, progress=False)
+    assert [r.to_dict() | {"timings": None} for r in resumed] == [
+        r.to_dict() | {"timings": None} for r in whole]
+
+
+@pytest.mark.parametrize("demos", ["0", "-2", "7"])
+def test_a_bad_number_of_demonstrations_is_refused_before_any_work(demos, capsys):
+    from partwarp.cli import main
+
+    assert main(["bench", "--task", "mug-on-rack", "--trials", "6", "--demos", demos]) == 2
+    assert "--demos must be between 1 and --trials (6)" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="number of demonstrations"):
+        BenchConfig("mug-on-rack", trials=6, demos=int(demos))
 
 
 def test_a_results_file_of_another_run_is_refused(tmp_path):

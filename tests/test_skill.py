@@ -29,9 +29,11 @@ from partwarp.skill import (
     load_rndf,
     transfer,
 )
+from partwarp.skill.interaction import Contact
 from partwarp.skill.placement import (
     RESTING_M,
     SETTLE_STANDOFF_M,
+    ends_resting,
     free_travel,
     relative_pose_error,
     settle,
@@ -121,6 +123,39 @@ def test_settle_releases_a_sunk_child_just_short_of_first_contact_and_leaves_a_c
     assert free_travel(above, parent, np.array([0.0, 0.0, 1.0]), 0.03) == 0.03
 
 
+def test_a_handle_round_a_peg_slides_along_it_until_the_trunk():
+    rng = np.random.default_rng(0)
+    angle, along = rng.uniform(0, 2 * np.pi, 3000), rng.uniform(0.0, 0.1, 3000)
+    peg = np.column_stack([0.006 * np.cos(angle), 0.006 * np.sin(angle), along])
+    trunk = _box_points([0.0, 0.0, -0.005], [0.03, 0.03, 0.005])  # its face at z = 0
+    # a handle 0.5 mm clear of the peg, 8 cm out: closer than the points' sideways width
+    ring = np.column_stack([0.0065 * np.cos(angle[:500]), 0.0065 * np.sin(angle[:500]),
+                            0.08 + 0.01 * rng.random(500)])
+    towards_trunk = np.array([0.0, 0.0, -1.0])
+    assert free_travel(ring, peg, towards_trunk, 0.05) == 0.05
+    assert free_travel(ring, np.concatenate([peg, trunk]), towards_trunk, 0.1) == pytest.approx(
+        0.08, abs=0.002)
+
+
+def test_the_settle_decision_is_the_same_for_every_demonstration():
+    rng = np.random.default_rng(3)
+    clearances = []
+    for i in range(8):
+        mug = get_family("mug").sample("train", np.random.default_rng([7, i]))
+        rack = get_family("rack").sample("train", np.random.default_rng([8, i]))
+        bowl = get_family("bowl").sample("train", np.random.default_rng([9, i]))
+        clearances.append(min(mug.sizes["handle_opening_width"],
+                              mug.sizes["handle_opening_height"]) / 2 - rack.sizes["peg_radius"])
+        for d, rests in ((hang_mug(mug, rack, _pose(0.5, 0.0, -0.3), _pose(2.0, 0.1, 0.2), rng),
+                          False),
+                         (bowl_on_mug(bowl, mug, _pose(0.0, 0.0, -0.3), _pose(1.0, 0.2, 0.1),
+                                      rng), True)):
+            final = transform_points(d.transform, np.concatenate(list(d.child.values())))
+            parent = np.concatenate(list(d.parent.values()))
+            assert ends_resting(final, parent, np.asarray(d.approach)) is rests, (i, d.info)
+    assert min(clearances) < 0.002  # handles that fit the peg closer than the points' width
+
+
 def test_a_hung_mug_does_not_settle_and_a_set_down_bowl_does(skills):
     assert not skills["psw"].settle and not skills["iw"].settle  # it could slide on the peg
     bowl = get_family("bowl").sample("train", np.random.default_rng(0))
@@ -143,19 +178,37 @@ def test_relation_selection_keeps_handle_on_branch(skills):
     assert skills["iw"].relations == (("whole", "whole"),)
 
 
-@pytest.mark.parametrize(("scores", "chosen"), [
-    # bowl on mug as measured: self-transfers cannot tell the sets apart, so the one relation
-    # whose parts touched wins, not the lowest score (both) nor the other single (the handle)
-    ({("cup",): 3.263, ("handle",): 3.269, ("cup", "handle"): 3.246}, ("cup",)),
-    # mug on rack: the handle's relation is clearly best although its parts are further apart
-    ({("cup",): 3.61, ("handle",): 0.601, ("cup", "handle"): 1.222}, ("handle",)),
+UP, DOWN_AND_OUT, OUT, IN = ([0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [1.0, 0.0, 0.0],
+                             [-1.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(("scores", "contacts", "chosen"), [
+    # bowl on mug as measured: self-transfers cannot tell the sets apart; the mug's handle,
+    # 11-13 mm below the bowl, on the same side as the rim, never touched it, so its relation is
+    # no candidate whatever it scores, and the one pair left needs no scoring
+    ({("cup",): 3.07, ("handle",): 3.76, ("cup", "handle"): 3.18},
+     ((0.0003, UP), (0.0127, DOWN_AND_OUT)), ("cup",)),
+    ({("cup",): 4.09, ("handle",): 3.37, ("cup", "handle"): 3.94},
+     ((0.0003, UP), (0.0113, UP)), ("cup",)),
+    # mug on rack: the peg lies between the cup's wall and the handle, and both hold it, even
+    # with the wall five times as far as the handle
+    ({("cup",): 3.99, ("handle",): 0.97, ("cup", "handle"): 1.36},
+     ((0.0104, IN), (0.0011, OUT)), ("cup", "handle")),
+    # tied with the handle alone: the larger set wins
+    ({("cup",): 4.16, ("handle",): 1.56, ("cup", "handle"): 1.58},
+     ((0.0051, IN), (0.0046, OUT)), ("cup", "handle")),
+    # a set clearly worse than another is not taken for being larger
+    ({("cup",): 4.16, ("handle",): 1.2, ("cup", "handle"): 2.2},
+     ((0.0051, IN), (0.0046, OUT)), ("handle",)),
 ])
-def test_relation_selection_prefers_few_touching_relations_among_ties(scores, chosen):
+def test_relation_selection_keeps_every_relation_that_holds_the_child(scores, contacts, chosen):
     pairs = [("child", "cup"), ("child", "handle")]
-    gap = {pairs[0]: 0.0005, pairs[1]: 0.0067}
+    contact = {p: Contact(gap, np.asarray(side)) for p, (gap, side) in zip(pairs, contacts,
+                                                                           strict=True)}
     named = {tuple(("child", p) for p in key): v for key, v in scores.items()}
-    relations, tried = select_relations(pairs, named.__getitem__, gap)
-    assert relations == tuple(("child", p) for p in chosen) and tried == named
+    relations, tried = select_relations(pairs, named.__getitem__, contact)
+    assert relations == tuple(("child", p) for p in chosen)
+    assert tried == ({} if chosen == ("cup",) else named)
 
 
 def test_transfer_to_own_objects_in_new_poses_reproduces_demo(demo, skills):

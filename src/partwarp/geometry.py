@@ -139,3 +139,12 @@ def farthest_point_sampling(points: np.ndarray, k: int, rng: np.random.Generator
         chosen[i] = int(np.argmax(dist))
         dist = np.minimum(dist, np.linalg.norm(points - points[chosen[i]], axis=1))
     return chosen
+
+
+def estimate_normals(points: np.ndarray, k: int = 12) -> np.ndarray:
+    """(n, 3) unit surface normals (unoriented) from the local PCA of each point's ``k``
+    nearest neighbours: the direction of least spread."""
+    points = np.asarray(points, dtype=np.float64)
+    _, idx = cKDTree(points).query(points, k=min(k, len(points)))
+    local = points[idx] - points[idx].mean(axis=1, keepdims=True)
+    return np.linalg.eigh(np.einsum("nki,nkj->nij", local, local))[1][:, :, 0]

@@ -6,11 +6,13 @@ import datetime
 import os
 import platform
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from partwarp.bench.runner import BenchConfig, TrialResult, summarize, summary_table
+from partwarp.bench.config import BenchConfig, TrialResult
+from partwarp.bench.summary import demo_table, summarize, summary_table
 
 
 def environment() -> dict[str, str]:
@@ -24,8 +26,12 @@ def environment() -> dict[str, str]:
             **{name: version(name) for name in ("partwarp", "pybullet", "numpy", "scipy")}}
 
 
-def report_markdown(config: BenchConfig, results: Sequence[TrialResult], command: str) -> str:
-    """The report: command, environment, summary table, per-trial CPU time, errors."""
+def report_markdown(config: BenchConfig, results: Sequence[TrialResult], command: str,
+                    decisions: Mapping[int, Mapping[str, Mapping[str, Any]]] | None = None
+                    ) -> str:
+    """The report: command, environment, summary table, a line per demonstration (with what
+    each skill decided, given ``decisions`` as :func:`partwarp.bench.summary.demo_table`
+    takes them), per-trial CPU time, errors."""
     env = environment()
     per_trial = {}
     for r in results:
@@ -36,6 +42,8 @@ def report_markdown(config: BenchConfig, results: Sequence[TrialResult], command
              f"Command: `{command}`", "",
              *(f"- {k}: {v}" for k, v in env.items()), "",
              summary_table(summarize(results, config.rows)), "",
+             f"Per demonstration ({config.demos}; trial i uses demonstration i mod "
+             f"{config.demos}):", "", demo_table(results, config.rows, decisions), "",
              f"Time per trial (all rows, one core): median "
              f"{np.median(list(per_trial.values())):.2f} s over {len(per_trial)} trials.",
              "", "Configuration: " + ", ".join(f"{k}={v}" for k, v in config.to_dict().items())]

@@ -1,13 +1,13 @@
 """The benchmark runner: identical trials for every method, results written as they finish.
 
-:func:`prepare` trains the category models on ``n_train`` objects per category, makes the one
-expert demonstration (on the first training pair; checked in the simulator) and learns one skill
-per method. :func:`run_trial_details` draws trial ``i``'s test objects and poses from
+:func:`run_trial_details` draws trial ``i``'s test objects and poses from
 ``default_rng([seed, i])``, observes the scene once with the simulated cameras and gives the
-same clouds to every method (each method's fit rng is ``[seed, i, crc32(method)]``), so a trial
-depends only on the seed and its index; it keeps everything the trial made (scene, clouds,
-transfers, outcomes), :func:`run_trial` only the :class:`TrialResult` per row. The oracle row is
-the expert's placement on the test objects (:func:`partwarp.bench.expert.oracle_placement`).
+same clouds to every method, each with the skill of the trial's demonstration
+(:meth:`partwarp.bench.lessons.Bench.lesson`; each method's fit rng is
+``[seed, i, stream_key(method)]``), so a trial depends only on the seed, its index and its
+demonstration; it keeps everything the trial made (scene, clouds, transfers, outcomes),
+:func:`run_trial` only the :class:`TrialResult` per row. The oracle row is the expert's
+placement on the test objects (:func:`partwarp.bench.expert.oracle_placement`).
 
 Results file (JSON lines): a first line ``{"config": {...}}``, then one :class:`TrialResult`
 per (trial, method) as trials finish, in any order. :func:`run_benchmark` skips the
@@ -18,192 +18,27 @@ written with another configuration.
 from __future__ import annotations
 
 import json
-import math
 import multiprocessing as mp
 import sys
 import time
 import traceback
-import zlib
-from collections import Counter
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
-from partwarp.bench.expert import expert_demonstration, oracle_placement
+from partwarp.bench.config import ORACLE, BenchConfig, TrialResult, stream_key
+from partwarp.bench.expert import oracle_placement
+from partwarp.bench.lessons import Bench
+from partwarp.bench.observe import observe_scene
 from partwarp.bench.success import Outcome, check_placement
-from partwarp.bench.tasks import PoseMode, Scene, Task, get_task, sample_scene
-from partwarp.category import CategoryModel, train_category
+from partwarp.bench.tasks import Scene, sample_scene
 from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
-from partwarp.sim.cameras import DEFAULT_RESOLUTION, observe, rndf_cameras
 from partwarp.sim.world import World
-from partwarp.skill import (
-    METHODS,
-    Demonstration,
-    Observation,
-    Skill,
-    Transfer,
-    learn_skill,
-    transfer,
-)
-
-ORACLE = "oracle"
-
-
-@dataclass(frozen=True)
-class BenchConfig:
-    """What a benchmark run is; every field goes into the results file's first line.
-
-    ``test_dist`` / ``train_dist``: the built-in distributions test and training objects come
-    from (ignored for a category whose objects are given; ``objects`` then names their source);
-    ``resolution``: camera image (width, height); ``depth_noise_m`` / ``drop``: see
-    :func:`partwarp.sim.cameras.observe`; ``viewpoints``: the methods get the cameras'
-    positions with the clouds (the fits' free-space term, ``FitOptions.viewpoints``), as a
-    robot knows its cameras' extrinsics.
-    """
-
-    task: str
-    methods: tuple[str, ...] = ("psw", "iw")
-    trials: int = 300
-    seed: int = 0
-    test_dist: str = "wide"
-    train_dist: str = "train"
-    pose_mode: PoseMode = "upright"
-    n_train: int = 5
-    resolution: tuple[int, int] = DEFAULT_RESOLUTION
-    depth_noise_m: float = 0.0
-    drop: float = 0.0
-    viewpoints: bool = True
-    oracle: bool = True
-    objects: Mapping[str, str] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        get_task(self.task)
-        unknown = [m for m in self.methods if m not in METHODS]
-        if unknown or not self.methods:
-            raise ValueError(f"unknown method(s) {unknown or '(none given)'}; choose from "
-                             f"{sorted(METHODS)}")
-        if self.trials < 1 or self.n_train < 2:
-            raise ValueError(f"need trials >= 1 and n_train >= 2, got {self.trials}, "
-                             f"{self.n_train}")
-
-    @property
-    def rows(self) -> tuple[str, ...]:
-        """The methods' names, then the oracle's if it is run."""
-        return (*self.methods, ORACLE) if self.oracle else self.methods
-
-    def to_dict(self) -> dict[str, Any]:
-        record = asdict(self)
-        record.update(methods=list(self.methods), resolution=list(self.resolution),
-                      objects=dict(self.objects))
-        return record
-
-
-@dataclass(frozen=True)
-class TrialResult:
-    """One method on one trial. ``failure``: the success check's (None on success), or
-    ``"error"`` with the exception in ``error``; ``timings`` in seconds (``transfer_s`` is the
-    method's whole transfer); ``child`` / ``parent``: the test objects' parameters."""
-
-    trial: int
-    method: str
-    success: bool
-    failure: str | None
-    error: str | None
-    timings: Mapping[str, float]
-    child: Mapping[str, Any]
-    parent: Mapping[str, Any]
-    penetration_m: float | None = None
-    normal_force_n: float | None = None
-    confidence: float | None = None
-    paper_failure: str | None = None
-    settled_m: float | None = None
-
-    @property
-    def paper_success(self) -> bool:
-        """Success with clipping judged by the contact force alone, as the paper does
-        (:mod:`partwarp.bench.success`)."""
-        return self.error is None and self.paper_failure is None
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass(frozen=True, eq=False)
-class Bench:
-    """Everything a worker needs: the config, test objects given by the user (category ->
-    objects; built-in families are sampled instead) and one skill per method; also the
-    demonstration the skills were learned from and its scene (for reports)."""
-
-    config: BenchConfig
-    task: Task
-    skills: Mapping[str, Skill]
-    test_objects: Mapping[str, Sequence[PartObject]] = field(default_factory=dict)
-    demo: Demonstration | None = None
-    demo_scene: Scene | None = None
-
-
-Trainer = Callable[..., CategoryModel]
-"""Makes a category model: ``trainer(objects, rng, **train_options)``, like
-:func:`partwarp.category.train_category`."""
-
-
-def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject]] | None = None,
-            test_objects: Mapping[str, Sequence[PartObject]] | None = None,
-            world: World | None = None, trainer: Trainer = train_category,
-            **train_options: Any) -> Bench:
-    """Train models, make and check the demonstration, learn a skill per method.
-
-    ``train_objects``: category -> objects replacing the built-in ``train_dist`` sample (the
-    first ``n_train`` are used); ``trainer`` makes each category model, child first, from the
-    run's rng (which the demonstration then goes on drawing from), with ``train_options``
-    (default :func:`partwarp.category.train_category`; :class:`partwarp.demo.ModelCache`
-    reads them from disk instead). Raises RuntimeError if the expert's demonstration fails the
-    success check.
-    """
-    task = get_task(config.task)
-    rng = np.random.default_rng(config.seed)
-    given = dict(train_objects or {})
-    objects = {c: list(given[c][:config.n_train]) if c in given
-               else get_family(c).sample_many(config.train_dist, config.n_train, config.seed)
-               for c in (task.child, task.parent)}
-    models = {c: trainer(objs, rng, **train_options) for c, objs in objects.items()}
-    child, parent = _demo_objects(task, objects, config)
-    own_world = world is None
-    world = World() if own_world else world
-    try:
-        scene = sample_scene(child, parent, rng)
-        demo = expert_demonstration(world, task, scene, *_observe(world, scene, config, rng))
-        outcome = check_placement(world, task, scene, demo.transform)
-    finally:
-        if own_world:
-            world.close()
-    if not outcome.success:
-        raise RuntimeError(f"the expert's demonstration fails the success check "
-                           f"({outcome.failure}); pick other training objects")
-    skills = {m: learn_skill(demo, models[task.child], models[task.parent], method=m,
-                             rng=np.random.default_rng([config.seed, _key(m)]),
-                             mode=config.pose_mode) for m in config.methods}
-    return Bench(config, task, skills, dict(test_objects or {}), demo, scene)
-
-
-def _demo_objects(task: Task, objects: Mapping[str, Sequence[PartObject]],
-                  config: BenchConfig) -> tuple[PartObject, PartObject]:
-    """The first training pair, or built-in ``train_dist`` objects if it lacks task frames."""
-    child, parent = objects[task.child][0], objects[task.parent][0]
-    if task.has_frames(child, parent):
-        return child, parent
-    rng = np.random.default_rng(config.seed)
-    return (get_family(task.child).sample(config.train_dist, rng),
-            get_family(task.parent).sample(config.train_dist, rng))
-
-
-def _key(name: str) -> int:
-    """A stable integer per method name (Python's hash() changes between processes)."""
-    return zlib.crc32(name.encode())
+from partwarp.skill import Observation, Transfer, transfer
 
 
 def _draw(bench: Bench, category: str, rng: np.random.Generator) -> PartObject:
@@ -245,9 +80,9 @@ class TrialDetails:
 
     index: int
     scene: Scene
-    child_clouds: Mapping[str, np.ndarray]
-    parent_clouds: Mapping[str, np.ndarray]
-    rows: Mapping[str, RowDetails]
+    child_clouds: dict[str, np.ndarray]
+    parent_clouds: dict[str, np.ndarray]
+    rows: dict[str, RowDetails]
 
     @property
     def results(self) -> list[TrialResult]:
@@ -271,8 +106,10 @@ def run_trial_details(bench: Bench, index: int, world: World,
     child, parent = _draw_pair(bench, rng)
     scene = sample_scene(child, parent, rng, config.pose_mode)
     start = time.perf_counter()
-    child_clouds, parent_clouds, views = _observe(world, scene, config, rng)
+    child_clouds, parent_clouds, views = observe_scene(world, scene, config, rng)
     observe_s = time.perf_counter() - start
+    lesson = bench.lesson(index)
+    framed = task.has_frames(child, parent)
     details = {}
     for row in rows:
         timings: dict[str, float] = {"observe_s": observe_s}
@@ -280,13 +117,13 @@ def run_trial_details(bench: Bench, index: int, world: World,
         try:
             start = time.perf_counter()
             if row == ORACLE:
-                if not task.has_frames(child, parent):
+                if not framed:
                     raise ValueError("the test objects lack the task frames the expert needs")
                 placement = oracle_placement(world, task, scene)
             else:
-                moved = transfer(bench.skills[row], Observation(child_clouds, views),
+                moved = transfer(lesson.skills[row], Observation(child_clouds, views),
                                  Observation(parent_clouds, views),
-                                 np.random.default_rng([config.seed, index, _key(row)]))
+                                 np.random.default_rng([config.seed, index, stream_key(row)]))
                 placement = moved.placement
             timings["transfer_s"] = time.perf_counter() - start
             start = time.perf_counter()
@@ -294,31 +131,18 @@ def run_trial_details(bench: Bench, index: int, world: World,
             timings["check_s"] = time.perf_counter() - start
         except Exception as exc:  # a failed transfer is a failed trial, recorded, not a crash
             result = TrialResult(index, row, False, "error", _describe(exc), timings,
-                                 dict(child.params), dict(parent.params))
+                                 dict(child.params), dict(parent.params), demo=lesson.index)
         else:
-            result = TrialResult(index, row, outcome.success, outcome.failure, None, timings,
-                                 dict(child.params), dict(parent.params), outcome.penetration_m,
-                                 outcome.normal_force_n,
-                                 None if moved is None else moved.confidence,
-                                 outcome.paper_failure,
-                                 None if moved is None else moved.settled_m)
+            result = TrialResult(
+                index, row, outcome.success, outcome.failure, None, timings,
+                dict(child.params), dict(parent.params), outcome.penetration_m,
+                outcome.normal_force_n, None if moved is None else moved.confidence,
+                outcome.paper_failure, None if moved is None else moved.settled_m,
+                demo=lesson.index,
+                offset_m=task.offset(child, placement @ scene.child_pose, parent,
+                                     scene.parent_pose) if framed else None)
         details[row] = RowDetails(result, placement, moved, outcome)
     return TrialDetails(index, scene, child_clouds, parent_clouds, details)
-
-
-def _observe(world: World, scene: Scene, config: BenchConfig, rng: np.random.Generator
-             ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
-                        tuple[tuple[float, float, float], ...]]:
-    """The scene's child and parent clouds as the four cameras see them at their start poses,
-    and the cameras' positions if the methods are to know them (``config.viewpoints``)."""
-    world.reset()
-    bodies = [world.spawn(scene.child, scene.child_pose, fixed=True),
-              world.spawn(scene.parent, scene.parent_pose, fixed=True)]
-    cameras = rndf_cameras(config.resolution)
-    child_clouds, parent_clouds = observe(world, cameras, bodies, rng, config.depth_noise_m,
-                                          config.drop)
-    views = tuple(tuple(c.position.tolist()) for c in cameras) if config.viewpoints else ()
-    return child_clouds, parent_clouds, views
 
 
 def _describe(exc: Exception) -> str:
@@ -350,6 +174,8 @@ def run_benchmark(bench: Bench, out: str | Path | None = None, workers: int = 1,
     """
     from tqdm import tqdm
 
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
     done = read_results(out, bench.config) if out is not None and Path(out).exists() else []
     have = {(r.trial, r.method) for r in done}
     jobs = [(i, missing) for i in range(bench.config.trials)
@@ -387,7 +213,7 @@ def _map(bench: Bench, jobs: list[tuple[int, tuple[str, ...]]],
         yield from pool.imap_unordered(_work, jobs)
 
 
-def _open_results(out: str | Path, config: BenchConfig, append: bool):
+def _open_results(out: str | Path, config: BenchConfig, append: bool) -> IO[str]:
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
     sink = path.open("a" if append else "w")
@@ -405,58 +231,3 @@ def read_results(path: str | Path, config: BenchConfig | None = None) -> list[Tr
         raise ValueError(f"{path}: written by a run with another configuration; use another "
                          "--out file or the same options")
     return [TrialResult(**line) for line in lines[1:]]
-
-
-@dataclass(frozen=True)
-class MethodSummary:
-    """Success statistics of one row: ``rate`` +- ``standard_error`` (binomial), median
-    transfer time (s) over trials without error, failure reason -> count,
-    ``rate_solvable``: the success rate on the trials where the oracle succeeded (None
-    without an oracle row), which sets geometrically impossible object pairs aside, and
-    ``paper_rate``: the success rate with clipping judged as the paper does (by the contact
-    force alone, :mod:`partwarp.bench.success`)."""
-
-    method: str
-    trials: int
-    successes: int
-    rate: float
-    standard_error: float
-    median_transfer_s: float | None
-    failures: Mapping[str, int]
-    rate_solvable: float | None = None
-    paper_rate: float | None = None
-
-
-def summarize(results: Sequence[TrialResult], rows: Sequence[str]) -> list[MethodSummary]:
-    """One :class:`MethodSummary` per row, in ``rows`` order."""
-    solved = {r.trial for r in results if r.method == ORACLE and r.success}
-    has_oracle = any(r.method == ORACLE for r in results)
-    summaries = []
-    for row in rows:
-        mine = [r for r in results if r.method == row]
-        n, k = len(mine), sum(r.success for r in mine)
-        on_solved = [r.success for r in mine if r.trial in solved]
-        rate = k / n if n else math.nan
-        times = [r.timings["transfer_s"] for r in mine if "transfer_s" in r.timings]
-        summaries.append(MethodSummary(
-            row, n, k, rate, math.sqrt(rate * (1 - rate) / n) if n else math.nan,
-            float(np.median(times)) if times else None,
-            dict(Counter(r.failure for r in mine if r.failure).most_common()),
-            float(np.mean(on_solved)) if has_oracle and on_solved else None,
-            float(np.mean([r.paper_success for r in mine])) if n else None))
-    return summaries
-
-
-def summary_table(summaries: Sequence[MethodSummary]) -> str:
-    """A Markdown table of the summaries."""
-    lines = ["| method | trials | success | success where the oracle succeeds | "
-             "success by the paper's check | median transfer (s) | failures |",
-             "|---|---|---|---|---|---|---|"]
-    for s in summaries:
-        time_s = "-" if s.median_transfer_s is None else f"{s.median_transfer_s:.2f}"
-        failures = ", ".join(f"{k} {v}" for k, v in s.failures.items()) or "-"
-        solvable = "-" if s.rate_solvable is None else f"{s.rate_solvable:.3f}"
-        paper = "-" if s.paper_rate is None else f"{s.paper_rate:.3f}"
-        lines.append(f"| {s.method} | {s.trials} | {s.rate:.3f} +- {s.standard_error:.3f} | "
-                     f"{solvable} | {paper} | {time_s} | {failures} |")
-    return "\n".join(lines)

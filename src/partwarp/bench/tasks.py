@@ -21,7 +21,13 @@ from typing import Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from partwarp.geometry import invert_pose, make_pose, transform_points, yaw_matrix
+from partwarp.geometry import (
+    invert_pose,
+    line_distance,
+    make_pose,
+    transform_points,
+    yaw_matrix,
+)
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import TABLE_Z
 from partwarp.skill.expert import bowl_on_mug_pose, hang_mug_pose
@@ -44,7 +50,10 @@ class Task:
     the parent, the first being the reverse approach (the way it came);
     ``frames``: task frames the expert needs (objects without them get no oracle);
     ``parent_fixed``: the parent is static during the hold check; ``solvable(child, parent)``:
-    whether the pair can be done at all (built-in test pairs that cannot are redrawn).
+    whether the pair can be done at all (built-in test pairs that cannot are redrawn);
+    ``offset(child, child_pose, parent, parent_pose)``: how far (m) a placement is from the
+    task's ideal, finer than success (for mug on rack the peg's axis to the centre of the
+    handle opening; for bowl on mug the rim's centre to the bowl's axis).
     """
 
     name: str
@@ -55,6 +64,7 @@ class Task:
     frames: tuple[str, ...]
     parent_fixed: bool
     solvable: Callable[[PartObject, PartObject], bool]
+    offset: Callable[[PartObject, np.ndarray, PartObject, np.ndarray], float]
 
     def has_frames(self, child: PartObject, parent: PartObject) -> bool:
         """Whether the expert can place ``child`` on ``parent`` (both carry the task frames)."""
@@ -85,6 +95,19 @@ def _bowl_wider_than_rim(bowl: PartObject, mug: PartObject) -> bool:
     return bowl.sizes["outer_radius"] >= mug.sizes["rim_radius"] + CLEARANCE_M
 
 
+def _peg_to_opening(mug: PartObject, mug_pose: np.ndarray, rack: PartObject,
+                    rack_pose: np.ndarray) -> float:
+    opening = (mug_pose @ mug.frames["handle_opening"])[:3, 3]
+    base, tip = ((rack_pose @ rack.frames[f])[:3, 3] for f in ("peg_base", "peg_tip"))
+    return float(line_distance(opening[None], base, (tip - base) / np.linalg.norm(tip - base))[0])
+
+
+def _rim_to_bowl_axis(bowl: PartObject, bowl_pose: np.ndarray, mug: PartObject,
+                      mug_pose: np.ndarray) -> float:
+    rim = (mug_pose @ mug.frames["rim"])[:3, 3]
+    return float(line_distance(rim[None], bowl_pose[:3, 3], bowl_pose[:3, 2])[0])
+
+
 def _up(_: PartObject) -> np.ndarray:
     """(1, 3): a bowl comes off a mug upwards."""
     return np.array([[0.0, 0.0, 1.0]])
@@ -93,9 +116,9 @@ def _up(_: PartObject) -> np.ndarray:
 TASKS: dict[str, Task] = {t.name: t for t in (
     Task("mug-on-rack", "mug", "rack", hang_mug_pose, _peg_directions,
          ("handle_opening", "peg_base", "peg_tip"), parent_fixed=True,
-         solvable=_peg_fits_handle),
+         solvable=_peg_fits_handle, offset=_peg_to_opening),
     Task("bowl-on-mug", "bowl", "mug", bowl_on_mug_pose, _up, ("rim",), parent_fixed=False,
-         solvable=_bowl_wider_than_rim),
+         solvable=_bowl_wider_than_rim, offset=_rim_to_bowl_axis),
 )}
 
 

@@ -19,6 +19,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     parser.add_argument("--methods", default="psw,iw", help="comma-separated (default psw,iw)")
     parser.add_argument("--trials", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--demos", type=int, default=1,
+                        help="independent demonstrations, each with its own training objects "
+                             "and scene; the trials are split evenly among them (default 1)")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--test-dist", default="wide", help="built-in test distribution")
     parser.add_argument("--train-dist", default="train", help="built-in training distribution")
@@ -52,7 +55,13 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
 
 def _bench(args: argparse.Namespace) -> int:
     from partwarp.bench import BenchConfig, prepare, run_benchmark, summarize, summary_table
+    from partwarp.cache import ModelCache
 
+    if args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    if args.demos < 1 or args.demos > args.trials:
+        raise ValueError(f"--demos must be between 1 and --trials ({args.trials}), got "
+                         f"{args.demos}")
     train, test = (_load_all(specs, args.up, args.scale)
                    for specs in (args.train_objects, args.test_objects))
     width, _, height = args.resolution.partition("x")
@@ -63,21 +72,25 @@ def _bench(args: argparse.Namespace) -> int:
         viewpoints=not args.no_viewpoints, oracle=not args.no_oracle,
         objects={f"{k}/{side}": v for side, specs in (("train", args.train_objects),
                                                       ("test", args.test_objects))
-                 for k, v in (_split(s) for s in specs)})
-    bench = prepare(config, train, test)
+                 for k, v in (_split(s) for s in specs)}, demos=args.demos)
+    bench = prepare(config, train, test, trainer=ModelCache().train, workers=args.workers,
+                    progress=not args.quiet)
     results = run_benchmark(bench, args.out, args.workers, progress=not args.quiet)
     summaries = summarize(results, config.rows)
+    decisions = {lesson.index: lesson.decisions() for lesson in bench.lessons}
     print(summary_table(summaries))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"config": config.to_dict(),
-                                         "summary": [asdict(s) for s in summaries]},
-                                        indent=2) + "\n")
+        args.json.write_text(json.dumps({
+            "config": config.to_dict(), "summary": [asdict(s) for s in summaries],
+            "demonstrations": [{"index": d, "seed": list(bench.lessons[d].seed),
+                                "skills": said} for d, said in decisions.items()]},
+            indent=2) + "\n")
     if args.report is not None:
         from partwarp.bench.report import command_line, report_markdown
 
         args.report.parent.mkdir(parents=True, exist_ok=True)
-        args.report.write_text(report_markdown(config, results, command_line()))
+        args.report.write_text(report_markdown(config, results, command_line(), decisions))
     return 0
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -144,11 +144,13 @@ class Family:
         """Draw a valid object from the distribution called ``dist``."""
         return self._draw(dist, rng)[1]
 
-    def sample_many(self, dist: str, n: int, seed: int) -> list[PartObject]:
-        """Objects 0..n-1 of a seeded series; object i depends only on (seed, i), not on n."""
+    def sample_many(self, dist: str, n: int, seed: int | Sequence[int]) -> list[PartObject]:
+        """Objects 0..n-1 of a seeded series; object i depends only on (seed, i), not on n
+        (``seed``: an int or a sequence of ints, as NumPy's seeds)."""
         if n <= 0:
             raise ValueError(f"number of objects must be positive, got {n}")
-        return [self.sample(dist, np.random.default_rng([seed, i])) for i in range(n)]
+        entropy = [seed] if isinstance(seed, int | np.integer) else list(seed)
+        return [self.sample(dist, np.random.default_rng([*entropy, i])) for i in range(n)]
 
     def check_dist(self, dist: str) -> None:
         """Raise ValueError unless ``dist`` names one of this family's distributions."""

@@ -27,6 +27,17 @@ from partwarp.warp import Fit, ShapeModel
 DELTA_M = 0.03  # interaction warping's contact distance
 MAX_POINTS = 100
 K_ANCHORS = 10
+SIDE_POINTS = 20  # parent points nearest the child part that say which side it lies on
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """How a pair's parts met at the demonstrated final pose: ``gap_m``, how close they came
+    (m; about 0 for parts in contact), and ``side`` (3,), the unit direction (world) from the
+    parent part to the child part where they came closest."""
+
+    gap_m: float
+    side: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,7 +46,9 @@ class InteractionPoints:
 
     ``parent_indices`` (m,): rows of the parent part model's surface points; ``anchors``
     (m, k): rows of the child part model's surface points; ``offsets`` (m, k, 3): from each
-    anchor to the point, in the child model's frame (metres before the fit's scale).
+    anchor to the point, in the child model's frame (metres before the fit's scale);
+    ``contact``: how the two reconstructed parts met in the demonstration (None when read from
+    a file: only learning uses it).
     """
 
     child: str
@@ -43,12 +56,7 @@ class InteractionPoints:
     parent_indices: np.ndarray
     anchors: np.ndarray
     offsets: np.ndarray
-
-    @property
-    def gap_m(self) -> float:
-        """Closest approach of the parent-side points to the child part (m, before the fit's
-        scale; ``offsets[:, 0]`` lead from the nearest anchor): about 0 for parts in contact."""
-        return float(np.linalg.norm(self.offsets[:, 0], axis=1).min())
+    contact: Contact | None = None
 
     def child_points(self, model: ShapeModel, fit: Fit) -> np.ndarray:
         """(m, 3) world positions of the virtual points on the fitted child part."""
@@ -76,9 +84,13 @@ def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit,
                                     * surface_points(parent_model, parent_fit.latent))
     child_local = surface_points(child_model, child_fit.latent)
     child_world = transform_points(child_fit.pose, child_fit.scale * child_local)
-    close = np.flatnonzero(cKDTree(child_world).query(parent_world, k=1)[0] < delta)
+    distances, nearest = cKDTree(child_world).query(parent_world, k=1)
+    close = np.flatnonzero(distances < delta)
     if len(close) == 0:
         return None
+    gap = float(distances.min())
+    closest = np.argsort(distances)[:SIDE_POINTS]
+    side = (child_world[nearest[closest]] - parent_world[closest]).mean(axis=0)
     close = close[farthest_point_sampling(parent_world[close], max_points, rng)]
     # the parent points in the child model's frame, where the anchors live
     local = transform_points(invert_pose(child_fit.pose), parent_world[close]) / child_fit.scale
@@ -86,4 +98,4 @@ def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit,
     anchors = anchors.reshape(len(close), -1)
     offsets = local[:, None, :] - child_local[anchors]
     return InteractionPoints(child, parent, close.astype(np.int64), anchors.astype(np.int64),
-                             offsets)
+                             offsets, Contact(gap, side / np.linalg.norm(side)))

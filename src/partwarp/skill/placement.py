@@ -24,7 +24,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from partwarp.geometry import chamfer, kabsch, rotation_angle, transform_points
+from partwarp.geometry import (
+    chamfer,
+    estimate_normals,
+    kabsch,
+    rotation_angle,
+    transform_points,
+)
 
 ICP_ITERATIONS = 30
 ICP_TRIM = 0.1  # share of the worst matches left out of each update (partial overlap, outliers)
@@ -35,8 +41,12 @@ SETTLE_BACK_M = 0.08  # how far before the placement the guarded approach starts
 SETTLE_WIDTH_M = 0.002  # points this close across the approach direction collide
 SETTLE_STANDOFF_M = 0.003  # release this far before the first contact of the points: the
 # simulator's convex pieces bulge past the surface, and sampled surfaces meet late
-RESTING_M = 0.005  # a demonstration whose child can move no further than this along the
-# approach ends resting on the parent: its skill settles
+RESTING_M = 0.015  # a demonstration whose child can move no further than this along the
+# approach ends resting on the parent: its skill settles. Seen by the benchmark's cameras
+# (`train` objects, seeds 1000-1029), bowls set on mugs could move 0.9-5.0 mm (the contact is
+# hidden from them), mugs hung on pegs 52-69 mm (to the trunk)
+FACING_COS = 0.5  # parent surface within 60 degrees of square to the approach can stop the
+# child; one nearer parallel to it (a peg that a handle slides along) cannot, however close
 
 
 @dataclass(frozen=True)
@@ -127,16 +137,28 @@ def free_travel(child_points: np.ndarray, parent_points: np.ndarray, approach: n
 
     ``child_points`` (n, 3), ``parent_points`` (m, 3): a child point hits a parent point within
     ``width`` of its line of travel after moving their gap along the approach; parent points
-    behind a child point are not in its way (a peg already through the handle).
+    behind a child point are not in its way (a peg already through the handle), nor are those
+    where the parent's surface runs along the approach (``FACING_COS``, normals from the
+    points' local spread): a handle slides along a peg that fits it within ``width``.
     """
     a = np.asarray(approach, dtype=np.float64)
     a = a / np.linalg.norm(a)
+    parent_points = parent_points[np.abs(estimate_normals(parent_points) @ a) >= FACING_COS]
+    if not len(parent_points):
+        return limit
     across = np.linalg.svd(np.eye(3) - np.outer(a, a))[0][:, :2]  # (3, 2) basis square to a
     pairs = cKDTree(child_points @ across).sparse_distance_matrix(
         cKDTree(parent_points @ across), width, output_type="ndarray")
     gaps = (parent_points[pairs["j"]] - child_points[pairs["i"]]) @ a
     gaps = gaps[gaps >= 0.0]
     return float(min(gaps.min(), limit)) if len(gaps) else limit
+
+
+def ends_resting(final_child: np.ndarray, parent: np.ndarray, approach: np.ndarray) -> bool:
+    """Whether a demonstration ends with the child resting on the parent: from its final
+    points (n, 3) it can move no more than ``RESTING_M`` further along ``approach`` (3,)
+    before touching the parent's points (m, 3) (:func:`free_travel`)."""
+    return free_travel(final_child, parent, approach, SETTLE_BACK_M) <= RESTING_M
 
 
 def settle(placement: np.ndarray, child_points: np.ndarray, parent_points: np.ndarray,

@@ -5,13 +5,27 @@ error of transferring the demonstration onto itself in new poses). Up to ``MAX_E
 pairs every non-empty subset is scored (2^n - 1 sets); beyond that a greedy forward search adds
 the pair that helps most until no pair helps (at most n^2 / 2 sets).
 
-The lowest score wins unless other sets come within ``SCORE_TOLERANCE`` of it: then the
-smallest of those wins, and among equally small ones the set whose pairs lie closest (the
-caller's ``gap`` per pair: how far the parent part was from the child part in the
-demonstration). Self-transfers of the demonstration's own objects cannot tell such sets apart
-(a bowl placed by the mug's cup, by its handle or by both scored 3.25-3.27 mm), but on new
-objects a relation to a part the child never touched (the handle, 7 mm from the bowl at its
-closest) misplaces it.
+The candidates are the pairs whose parts touched in the demonstration (the caller's
+``contacts``: per pair, how close the reconstructed parts came and on which side of the parent
+part the child part lay): the closest pair, the pairs about as close (at most
+``CONTACT_RATIO`` times its gap, plus ``CONTACT_SLACK_M`` for the reconstructions' error), and
+the pairs that hold the parent part from the other side (the child parts on either side of it;
+``OPPOSITE_COS``). A relation to a part the child was merely near, on the same side (a mug's
+handle, 7-17 mm below a bowl resting on its rim), says where the child was, not what held it:
+self-transfers of the demonstration's own objects cannot tell it from the real one, while on
+new mugs it moves the bowl off the rim's centre (median 9-14 mm, against 1.4-1.9 mm by the cup
+alone, 15 trials on each of 4 demonstrations). A peg through a mug's handle, on the other hand,
+lies between the handle and the cup's wall, often further from the wall: the handle's relation
+alone keeps the peg at the demonstrated distance from the handle, so on a wider handle it ends
+near the handle and clips; the wall's relation holds the other side. This departs from the
+paper, which scores every pair within the interaction distance.
+
+Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied and
+the largest of them wins (then the one whose pairs lie closest, then the lowest score): a set
+is given up only for one that transfers the demonstration onto itself clearly better. Small
+score differences come from the fits of the demonstration's own objects, while on new shapes
+more relations win: on mug on rack, both relations scored up to 1.4 times the handle's alone,
+and still hung `wide` mugs better (40 against 36 of 45 trials on 3 such demonstrations).
 """
 
 from __future__ import annotations
@@ -19,10 +33,21 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from itertools import combinations
 
+from partwarp.skill.interaction import Contact
+
 Pair = tuple[str, str]
 RelationSet = tuple[Pair, ...]
 MAX_EXHAUSTIVE = 6
-SCORE_TOLERANCE = 0.1  # relative: sets scoring within 10 % of the best count as tied
+SCORE_TOLERANCE = 0.5  # relative: sets scoring within 1.5 times the best count as tied
+CONTACT_RATIO = 1.5  # pairs no further apart than this times the closest pair's gap (plus
+# the slack) touched. Seen by the cameras (30 demonstrations, seeds 0, 1000, 1001), a bowl's
+# mug handle came 1.9-56 times as far as the rim; a hung mug's cup wall up to 5 times as far as
+# its handle, but always on the other side of the peg
+CONTACT_SLACK_M = 0.001
+OPPOSITE_COS = -0.75  # sides at least this opposed (cosine) hold the parent part between them:
+# a mug's wall and handle about a peg -0.91 to -1.0, a bowl over a mug's rim and handle -0.58
+# to 0.95 (same 30 demonstrations)
+
 
 
 def exhaustive_search(pairs: Sequence[Pair], score: Callable[[RelationSet], float]
@@ -50,17 +75,27 @@ def greedy_search(pairs: Sequence[Pair], score: Callable[[RelationSet], float]
 
 
 def select_relations(pairs: Sequence[Pair], score: Callable[[RelationSet], float],
-                     gap: Mapping[Pair, float], max_exhaustive: int = MAX_EXHAUSTIVE
+                     contacts: Mapping[Pair, Contact], max_exhaustive: int = MAX_EXHAUSTIVE
                      ) -> tuple[RelationSet, dict[RelationSet, float]]:
-    """The chosen relation set (module docstring) and the scores of every set tried.
-
-    ``gap``: pair -> how far apart its parts were in the demonstration (m), the tie-break.
-    """
+    """The chosen relation set (module docstring) and the scores of every set tried (none when
+    one candidate is left)."""
     if not pairs:
         raise ValueError("no part pairs to select from")
+    pairs = touching_pairs(pairs, contacts)
+    if len(pairs) == 1:
+        return (pairs[0],), {}
     search = exhaustive_search if len(pairs) <= max_exhaustive else greedy_search
     scores = search(pairs, score)
     best = min(scores.values())
     tied = [s for s, v in scores.items() if v <= best * (1.0 + SCORE_TOLERANCE)]
-    # fewer relations, fewer fits to trust; then the parts in closest contact
-    return min(tied, key=lambda s: (len(s), sum(gap[p] for p in s) / len(s), scores[s])), scores
+    # every relation that holds the child; then the parts in closest contact
+    return min(tied, key=lambda s: (-len(s), sum(contacts[p].gap_m for p in s) / len(s),
+                                    scores[s])), scores
+
+
+def touching_pairs(pairs: Sequence[Pair], contacts: Mapping[Pair, Contact]) -> list[Pair]:
+    """The pairs whose parts touched (module docstring), in ``pairs`` order."""
+    closest = min(pairs, key=lambda p: contacts[p].gap_m)
+    near = CONTACT_RATIO * (contacts[closest].gap_m + CONTACT_SLACK_M)
+    return [p for p in pairs if contacts[p].gap_m <= near
+            or float(contacts[p].side @ contacts[closest].side) <= OPPOSITE_COS]

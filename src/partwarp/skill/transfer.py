@@ -37,12 +37,10 @@ from partwarp.skill.interaction import (
     surface_points,
 )
 from partwarp.skill.placement import (
-    RESTING_M,
-    SETTLE_BACK_M,
     Placement,
     backed_off,
+    ends_resting,
     fit_placement,
-    free_travel,
     placement_error,
     settle,
 )
@@ -53,6 +51,7 @@ FORMAT_NAME = "partwarp.skill"
 FORMAT_VERSION = 2  # 2: the settle flag
 BACK_OFF_M = 0.05  # pre-placement distance against the approach direction
 SELF_TRIALS = 2  # re-posed copies of each demonstration that score a relation set
+_PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
 Mode = Literal["upright", "any"]
 
 
@@ -132,7 +131,7 @@ class Skill:
         """Write the ``.npz`` skill file (format in the module docstring)."""
         path = Path(path)
         arrays = {f"pair/{c}/{p}/{key}": getattr(ip, key) for (c, p), ip in
-                  self.interactions.items() for key in ("parent_indices", "anchors", "offsets")}
+                  self.interactions.items() for key in _PAIR_ARRAYS}
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "method": self.method.name,
                 "child_category": self.child_model.category,
                 "parent_category": self.parent_model.category, "mode": self.mode,
@@ -166,8 +165,7 @@ class Skill:
             _, c, p, field = key.split("/")
             if field == "anchors":
                 interactions[(c, p)] = InteractionPoints(
-                    c, p, *(arrays[f"pair/{c}/{p}/{f}"] for f in ("parent_indices", "anchors",
-                                                                  "offsets")))
+                    c, p, *(arrays[f"pair/{c}/{p}/{f}"] for f in _PAIR_ARRAYS))
         return cls(method, child_model, parent_model, interactions, _pairs(meta["relations"]),
                    _pairs(meta["skipped"]), {_pairs(s): v for s, v in meta["scores"]},
                    np.asarray(meta["approach"]), meta["settle"], meta["mode"], meta["delta"],
@@ -327,14 +325,15 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
                 np.concatenate(list(obs.values()))[::4]) for cf, pf, obs, T in fitted]))
 
         relations, scores = select_relations(pairs, score,
-                                             {p: interactions[p].gap_m for p in pairs})
+                                             {p: interactions[p].contact for p in pairs})
     else:
         relations, scores = pairs, {}
     anchor_pose = parent_fit.fits[relations[0][1]].pose
     approach = anchor_pose[:3, :3].T @ np.asarray(demo.approach)
-    final_child = transform_points(demo.transform, np.concatenate(list(demo.child.values())))
-    rests = free_travel(final_child, np.concatenate(list(demo.parent.values())), demo.approach,
-                        SETTLE_BACK_M) <= RESTING_M
+    # from what was seen, not from a method's reconstruction: every method decides alike
+    seen_child = np.concatenate(list(demo.child.values()))
+    rests = ends_resting(transform_points(demo.transform, seen_child),
+                         np.concatenate(list(demo.parent.values())), np.asarray(demo.approach))
     return Skill(method, child_model, parent_model, interactions, relations, tuple(skipped),
                  scores, approach, rests, mode, delta, k)
 

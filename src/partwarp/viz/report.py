@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from partwarp.bench.runner import ORACLE, Bench, MethodSummary, RowDetails, TrialDetails
+from partwarp.bench import ORACLE, Bench, MethodSummary, RowDetails, TrialDetails
 from partwarp.category import WHOLE
 from partwarp.geometry import transform_points
 from partwarp.objects.base import PartObject
@@ -107,9 +107,8 @@ def _relation_names(relations: Sequence[tuple[str, str]]) -> str:
 def _demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[list[_Panel]]:
     """The demonstration: start scene, then the final pose with each method's chosen relations
     (the parent points within the skill's contact distance of the child part, and back)."""
-    demo, scene = bench.demo, bench.demo_scene
-    if demo is None or scene is None:
-        raise ValueError("the bench holds no demonstration to show")
+    lesson = bench.lessons[0]
+    demo, scene = lesson.demo, lesson.scene
     parent = scene.parent.transformed(scene.parent_pose)
     start = _Panel("demonstration: start (training objects)")
     start.add_object(scene.child.transformed(scene.child_pose), colors, "child")
@@ -117,7 +116,7 @@ def _demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[list[_Panel]]:
     panels = [start]
     final_child = scene.child.transformed(demo.transform @ scene.child_pose)
     child_final = {n: transform_points(demo.transform, c) for n, c in demo.child.items()}
-    for method, skill in bench.skills.items():
+    for method, skill in lesson.skills.items():
         panel = _Panel(f"final pose, {LABELS.get(method, method)} relations: "
                        f"{_relation_names(skill.relations)}")
         panel.add_object(parent, colors, "parent", 0.5)
@@ -141,7 +140,7 @@ def _trial_panels(bench: Bench, trial: TrialDetails,
     observed.add_clouds(trial.child_clouds, colors, "observed child")
     observed.add_clouds(trial.parent_clouds, colors, "observed parent")
     fits = [observed]
-    for method in bench.skills:
+    for method in bench.config.methods:
         fits.append(_fit_panel(bench, trial, method, colors))
     parent = scene.parent.transformed(scene.parent_pose)
     placements = []
@@ -171,7 +170,7 @@ def _fit_panel(bench: Bench, trial: TrialDetails, method: str,
         panel = _Panel(f"{label} fit: {(row.result.error or 'not run')[:80]}")
         panel.add_clouds({**trial.child_clouds, **trial.parent_clouds}, None, "observed", 1.5)
         return panel
-    skill = bench.skills[method]
+    skill = bench.lessons[row.result.demo].skills[method]
     unit = "whole object" if skill.method.variant == WHOLE else "parts"
     panel = _Panel(f"{label} fit ({unit}), relations: {_relation_names(moved.relations)}")
     panel.add_clouds({**trial.child_clouds, **trial.parent_clouds}, None, "observed", 1.2, 0.5,
@@ -189,7 +188,7 @@ def _interaction_points(bench: Bench, method: str, row: RowDetails,
                         placed: bool) -> list[tuple[str, np.ndarray, str, str]]:
     """(label, points, colour, symbol) of every used relation's warped interaction points,
     the child's side at the start pose or (``placed``) at the placed pose."""
-    skill, moved = bench.skills[method], row.transfer
+    skill, moved = bench.lessons[row.result.demo].skills[method], row.transfer
     assert moved is not None
     child_units = unit_models(skill.child_model, skill.method)
     parent_units = unit_models(skill.parent_model, skill.method)
@@ -322,7 +321,7 @@ def write_report_html(path: str | Path, bench: Bench, trials: Sequence[TrialDeta
     from partwarp.bench.report import environment
 
     config = bench.config
-    objects = [bench.demo_scene.child, bench.demo_scene.parent] if bench.demo_scene else []
+    objects = [bench.lessons[0].scene.child, bench.lessons[0].scene.parent]
     colors = part_colors(objects + [o for t in trials for o in (t.scene.child, t.scene.parent)])
     env = {**info, **environment(),
            **{name: version(name) for name in ("trimesh", "plotly", "matplotlib")}}
@@ -390,15 +389,14 @@ def save_overview_png(path: str | Path, bench: Bench, trials: Sequence[TrialDeta
     import matplotlib.pyplot as plt
 
     shown = trials[:MAX_VIEWS]
-    scene, demo = bench.demo_scene, bench.demo
+    scene, demo = bench.lessons[0].scene, bench.lessons[0].demo
     colors = part_colors([o for t in shown for o in (t.scene.child, t.scene.parent)]
-                         + ([scene.child, scene.parent] if scene else []))
+                         + [scene.child, scene.parent])
     columns = max(len(t.rows) for t in shown)
     fig = plt.figure(figsize=(3.2 * columns, 3.2 * (len(shown) + 1)))
     ax = fig.add_subplot(len(shown) + 1, columns, 1, projection="3d")
-    if scene is not None and demo is not None:
-        _draw_pair(ax, scene.child.transformed(demo.transform @ scene.child_pose),
-                   scene.parent.transformed(scene.parent_pose), colors)
+    _draw_pair(ax, scene.child.transformed(demo.transform @ scene.child_pose),
+               scene.parent.transformed(scene.parent_pose), colors)
     ax.set_title("demonstration (training objects)", fontsize=9)
     fig.text(0.5 + 0.5 / columns, 1 - 0.5 / (len(shown) + 1),
              f"{bench.config.task}: one demonstration,\nthen one row per new object",

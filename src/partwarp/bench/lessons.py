@@ -1,0 +1,140 @@
+"""Preparing a benchmark run: one lesson per demonstration, each learned from its own draw.
+
+A lesson is what one demonstration teaches: its training objects are drawn, the category
+models trained on them, the expert's demonstration recorded on a random scene (on the first
+training pair; checked in the simulator) and one skill learned per method. Lesson ``d`` draws
+everything from its own seed ``[seed, LESSON_STREAM, d]`` (its training objects from
+``[seed, LESSON_STREAM, d, i]``), apart from the trials' streams ``[seed, i]``: the lessons of
+a run with ``demos = K`` are the first K of any longer run's, and no trial's test objects repeat
+a training draw.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+from tqdm import tqdm
+
+from partwarp.bench.config import BenchConfig, stream_key
+from partwarp.bench.expert import expert_demonstration
+from partwarp.bench.observe import observe_scene
+from partwarp.bench.success import check_placement
+from partwarp.bench.tasks import Scene, Task, get_task, sample_scene
+from partwarp.category import CategoryModel, train_category
+from partwarp.objects import get_family
+from partwarp.objects.base import PartObject
+from partwarp.sim.world import World
+from partwarp.skill import Demonstration, Skill, learn_skill
+
+LESSON_STREAM = stream_key("lesson")
+
+Trainer = Callable[..., CategoryModel]
+"""Makes a category model: ``trainer(objects, rng, **train_options)``, like
+:func:`partwarp.category.train_category`."""
+
+
+@dataclass(frozen=True, eq=False)
+class Lesson:
+    """One demonstration and what was learned from it: ``index`` in the run, the ``seed``
+    entropy it was drawn from, the demonstration, its scene and one skill per method."""
+
+    index: int
+    seed: tuple[int, ...]
+    demo: Demonstration
+    scene: Scene
+    skills: Mapping[str, Skill]
+
+    def decisions(self) -> dict[str, dict[str, Any]]:
+        """Method -> what its skill decided from the demonstration (JSON-friendly)."""
+        return {m: {"settle": s.settle, "relations": [list(p) for p in s.relations]}
+                for m, s in self.skills.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class Bench:
+    """Everything a worker needs: the config, the lessons (one per demonstration) and the test
+    objects given by the user (category -> objects; built-in families are sampled instead)."""
+
+    config: BenchConfig
+    task: Task
+    lessons: tuple[Lesson, ...]
+    test_objects: Mapping[str, Sequence[PartObject]] = field(default_factory=dict)
+
+    def lesson(self, trial: int) -> Lesson:
+        """The lesson whose skills trial ``trial`` uses."""
+        return self.lessons[self.config.demo_of(trial)]
+
+
+def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject]] | None = None,
+            test_objects: Mapping[str, Sequence[PartObject]] | None = None,
+            trainer: Trainer = train_category, workers: int = 1, progress: bool = False,
+            **train_options: Any) -> Bench:
+    """Learn ``config.demos`` lessons (module docstring), in ``workers`` processes.
+
+    ``train_objects``: category -> objects replacing the built-in ``train_dist`` draws (the
+    first ``n_train`` are used, by every lesson: then the lessons differ in their scenes);
+    ``trainer`` makes each category model, child first, from the lesson's rng, which the
+    demonstration then goes on drawing from (default :func:`partwarp.category.train_category`;
+    :meth:`partwarp.cache.ModelCache.train` reads them from disk instead), with
+    ``train_options``. Raises RuntimeError if an expert's demonstration fails the success check.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options)
+    bar = tqdm(total=config.demos, desc=f"{config.task}: learning from demonstrations",
+               unit="demo", disable=not progress, file=sys.stderr)
+    with bar:
+        if workers == 1 or config.demos == 1:
+            lessons = []
+            for d in range(config.demos):
+                lessons.append(learn(d))
+                bar.update()
+        else:
+            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            with mp.get_context(method).Pool(min(workers, config.demos)) as pool:
+                lessons = []
+                for lesson in pool.imap(learn, range(config.demos)):
+                    lessons.append(lesson)
+                    bar.update()
+    return Bench(config, get_task(config.task), tuple(lessons), dict(test_objects or {}))
+
+
+def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]],
+                  trainer: Trainer, train_options: Mapping[str, Any], index: int) -> Lesson:
+    task = get_task(config.task)
+    seed = (config.seed, LESSON_STREAM, index)
+    rng = np.random.default_rng(seed)
+    # one BLAS thread, as in the trials' workers: the same arithmetic in any process
+    with threadpool_limits(1), World() as world:
+        objects = {c: list(given[c][:config.n_train]) if c in given
+                   else get_family(c).sample_many(config.train_dist, config.n_train, seed)
+                   for c in (task.child, task.parent)}
+        models = {c: trainer(objs, rng, **train_options) for c, objs in objects.items()}
+        child, parent = _demo_objects(task, objects, config, rng)
+        scene = sample_scene(child, parent, rng)
+        demo = expert_demonstration(world, task, scene, *observe_scene(world, scene, config, rng))
+        outcome = check_placement(world, task, scene, demo.transform)
+        if not outcome.success:
+            raise RuntimeError(f"demonstration {index}: the expert's placement fails the success "
+                               f"check ({outcome.failure}); pick other training objects")
+        skills = {m: learn_skill(demo, models[task.child], models[task.parent], method=m,
+                                 rng=np.random.default_rng([*seed, stream_key(m)]),
+                                 mode=config.pose_mode) for m in config.methods}
+    return Lesson(index, seed, demo, scene, skills)
+
+
+def _demo_objects(task: Task, objects: Mapping[str, Sequence[PartObject]], config: BenchConfig,
+                  rng: np.random.Generator) -> tuple[PartObject, PartObject]:
+    """The first training pair, or built-in ``train_dist`` objects if it lacks task frames."""
+    child, parent = objects[task.child][0], objects[task.parent][0]
+    if task.has_frames(child, parent):
+        return child, parent
+    return (get_family(task.child).sample(config.train_dist, rng),
+            get_family(task.parent).sample(config.train_dist, rng))

@@ -1,0 +1,116 @@
+"""Success statistics of a benchmark run: per row (method or oracle), over all trials and per
+demonstration, and their Markdown tables."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from partwarp.bench.config import ORACLE, TrialResult
+
+
+@dataclass(frozen=True)
+class MethodSummary:
+    """Success statistics of one row.
+
+    ``rate`` +- ``standard_error`` (binomial) over all trials; median transfer time (s) over
+    trials without error; failure reason -> count; ``rate_solvable``: the success rate on the
+    trials where the oracle succeeded (None without an oracle row), which sets geometrically
+    impossible object pairs aside; ``paper_rate``: the success rate with clipping judged as the
+    paper does (by the contact force alone, :mod:`partwarp.bench.success`);
+    ``demo_rates``: the success rate of each demonstration's trials (index order),
+    ``worst_demo_rate`` their minimum and ``demo_spread`` their standard deviation (0 for one);
+    ``median_offset_m``: the median of the trials' ``offset_m`` (None without task frames).
+    """
+
+    method: str
+    trials: int
+    successes: int
+    rate: float
+    standard_error: float
+    median_transfer_s: float | None
+    failures: Mapping[str, int]
+    rate_solvable: float | None = None
+    paper_rate: float | None = None
+    demo_rates: tuple[float, ...] = ()
+    worst_demo_rate: float | None = None
+    demo_spread: float | None = None
+    median_offset_m: float | None = None
+
+
+def summarize(results: Sequence[TrialResult], rows: Sequence[str]) -> list[MethodSummary]:
+    """One :class:`MethodSummary` per row, in ``rows`` order."""
+    solved = {r.trial for r in results if r.method == ORACLE and r.success}
+    has_oracle = any(r.method == ORACLE for r in results)
+    demos = sorted({r.demo for r in results})
+    summaries = []
+    for row in rows:
+        mine = [r for r in results if r.method == row]
+        n, k = len(mine), sum(r.success for r in mine)
+        on_solved = [r.success for r in mine if r.trial in solved]
+        rate = k / n if n else math.nan
+        times = [r.timings["transfer_s"] for r in mine if "transfer_s" in r.timings]
+        offsets = [r.offset_m for r in mine if r.offset_m is not None]
+        per_demo = tuple(float(np.mean(s)) for d in demos
+                         if (s := [r.success for r in mine if r.demo == d]))
+        summaries.append(MethodSummary(
+            row, n, k, rate, math.sqrt(rate * (1 - rate) / n) if n else math.nan,
+            float(np.median(times)) if times else None,
+            dict(Counter(r.failure for r in mine if r.failure).most_common()),
+            float(np.mean(on_solved)) if has_oracle and on_solved else None,
+            float(np.mean([r.paper_success for r in mine])) if n else None,
+            per_demo, min(per_demo) if per_demo else None,
+            float(np.std(per_demo)) if per_demo else None,
+            float(np.median(offsets)) if offsets else None))
+    return summaries
+
+
+def summary_table(summaries: Sequence[MethodSummary]) -> str:
+    """A Markdown table of the summaries."""
+    lines = ["| method | trials | success | worst demonstration | spread across demonstrations "
+             "| success where the oracle succeeds | success by the paper's check "
+             "| median offset (mm) | median transfer (s) | failures |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for s in summaries:
+        failures = ", ".join(f"{k} {v}" for k, v in s.failures.items()) or "-"
+        lines.append(f"| {s.method} | {s.trials} | {s.rate:.3f} +- {s.standard_error:.3f} | "
+                     f"{_num(s.worst_demo_rate)} | {_num(s.demo_spread)} | "
+                     f"{_num(s.rate_solvable)} | {_num(s.paper_rate)} | "
+                     f"{_num(s.median_offset_m, 1000, '.1f')} | "
+                     f"{_num(s.median_transfer_s, fmt='.2f')} | {failures} |")
+    return "\n".join(lines)
+
+
+def demo_table(results: Sequence[TrialResult], rows: Sequence[str],
+               decisions: Mapping[int, Mapping[str, Mapping]] | None = None) -> str:
+    """A Markdown table with a line per demonstration: each row's success rate on its trials
+    and, given ``decisions`` (demonstration -> method -> what its skill decided, as
+    :meth:`partwarp.bench.lessons.Lesson.decisions`), whether each skill settles and its
+    relations."""
+    methods = [r for r in rows if r != ORACLE]
+    head = ["demonstration", "trials", *rows]
+    if decisions:
+        head += [f"{m}: settle, relations" for m in methods]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for d in sorted({r.demo for r in results}):
+        mine = [r for r in results if r.demo == d]
+        cells = [str(d), str(len({r.trial for r in mine}))]
+        for row in rows:
+            ok = [r.success for r in mine if r.method == row]
+            cells.append(f"{np.mean(ok):.2f}" if ok else "-")
+        if decisions:
+            for m in methods:
+                said = decisions.get(d, {}).get(m)
+                cells.append("-" if said is None else
+                             f"{'yes' if said['settle'] else 'no'}, "
+                             + " + ".join(f"{c}-{p}" for c, p in said["relations"]))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _num(value: float | None, factor: float = 1.0, fmt: str = ".3f") -> str:
+    return "-" if value is None else format(value * factor, fmt)
