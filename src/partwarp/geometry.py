@@ -100,10 +100,13 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     return float(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
-def kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Rigid pose (no scale, reflection-safe) minimising ||T(source) - target||² over pairs."""
-    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
-    H = (source - mu_s).T @ (target - mu_t)
+def kabsch(source: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None
+           ) -> np.ndarray:
+    """Rigid pose (no scale, reflection-safe) minimising sum w ||T(source) - target||² over
+    pairs (``weights`` (n,), default all equal)."""
+    w = np.full(len(source), 1.0 / len(source)) if weights is None else weights / weights.sum()
+    mu_s, mu_t = w @ source, w @ target
+    H = (source - mu_s).T @ ((target - mu_t) * w[:, None])
     U, _, Vt = np.linalg.svd(H)
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
     R = Vt.T @ D @ U.T

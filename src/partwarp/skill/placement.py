@@ -1,11 +1,27 @@
-"""The final pose: one rigid motion of the observed child that fits its relocated parts (PSW III-C).
+"""The final pose: one rigid motion of the child that satisfies every chosen relation (PSW III-C).
 
-Every chosen relation moves the reconstruction of its child part by that relation's relative
-pose; the moved copies are the target. One rigid transform (no scale) of the child's observed
-start cloud is then fitted to the target by trimmed ICP whose correspondences respect part
-identity: an observed point of part ``a`` is only matched to target points of part ``a``.
-Parts in no chosen relation are ignored. The trimmed mean residual measures agreement between
-the relations (and the fits); it gives the transfer's confidence.
+Every chosen relation pairs virtual points on the fitted child part with interaction points on
+the fitted parent part (:mod:`partwarp.skill.interaction`), and moves the reconstruction of its
+child part by its own relative pose (the Kabsch alignment of those points). One rigid
+transform (no scale) of the child is fitted to both at once by trimmed ICP:
+
+- every relation's virtual points onto its parent points, each relation weighing the same
+  (together ``1``);
+- the child's observed start cloud onto the moved reconstructions, as in the paper
+  (correspondences respect part identity; together ``SURFACE_WEIGHT``).
+
+On new shapes the relations disagree, each keeping the child where the demonstration had it
+relative to its own two parts, and the interaction points make their compromise an equal one:
+a peg between a mug's handle and cup wall comes out between the two (the handle's relation
+alone keeps it at the demonstrated distance from the handle, the wall's from the wall). With
+the surfaces alone, as in the paper, the cup's large surface won and left the peg 10-16 mm from
+the opening's centre towards the wall on wide handles: 87 and 89 of 100 `wide` trials
+(10 demonstrations each, seeds 1000 and 1001) against 94 and 92 with this fit; bowl on mug, 96
+either way. The price: the cup's relation, whose yaw partial clouds hardly show, now tilts the
+placement as much as the handle's, and on the demonstration's own objects the rotation is worse
+(p90 5 degrees against 2, `benchmarks/transfer.py`). The weighted mean distance left between
+the relations' points measures their disagreement (and the fits') and gives the transfer's
+confidence.
 
 :func:`settle` then plays the final, guarded approach of a skill whose demonstration ends with
 the child resting on what lies ahead of it (a bowl set down on a mug; not a mug hung on a peg,
@@ -36,6 +52,8 @@ ICP_ITERATIONS = 30
 ICP_TRIM = 0.1  # share of the worst matches left out of each update (partial overlap, outliers)
 ICP_POINTS = 300  # observed points per part used by the fit
 CONFIDENCE_SCALE_M = 0.005  # residual at which confidence falls to 1/e
+SURFACE_WEIGHT = 0.3  # the observed surfaces' share of the final fit, against 1 for the
+# relations' interaction points
 SETTLE_BACK_M = 0.08  # how far before the placement the guarded approach starts: raw
 # placements of `wide` bowls sat up to 56 mm deep in the mug
 SETTLE_WIDTH_M = 0.002  # points this close across the approach direction collide
@@ -51,8 +69,8 @@ FACING_COS = 0.5  # parent surface within 60 degrees of square to the approach c
 
 @dataclass(frozen=True)
 class Placement:
-    """``transform`` (4, 4): child start -> placed; ``residual_m``: trimmed mean distance of the
-    moved observed points to the target; ``confidence`` = exp(-residual / 5 mm) in (0, 1]."""
+    """``transform`` (4, 4): child start -> placed; ``residual_m``: the weighted mean distance
+    left between the relations' points; ``confidence`` = exp(-residual / 5 mm) in (0, 1]."""
 
     transform: np.ndarray
     residual_m: float
@@ -89,41 +107,59 @@ def relative_pose_error(T_a: np.ndarray, T_b: np.ndarray,
 
 
 def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.ndarray],
-                  starts: Sequence[np.ndarray], rng: np.random.Generator) -> Placement:
-    """Fit one rigid transform taking ``observed[a]`` (n_a, 3) onto ``targets[a]`` (m_a, 3).
+                  relations: Sequence[tuple[np.ndarray, np.ndarray]],
+                  rng: np.random.Generator) -> Placement:
+    """Fit one rigid transform of the child (module docstring).
 
-    Only parts present in both are used; ``starts``: (4, 4) initial guesses (the relations'
-    own poses), the one ending with the lowest residual wins.
+    ``observed[a]`` (n_a, 3): the child's seen part ``a``; ``targets[a]`` (m_a, 3): its
+    reconstruction moved by the chosen relations (only parts present in both are used);
+    ``relations``: per relation its child-side points (k, 3; the child at its start) and
+    parent-side points (k, 3). The fit starts from each relation's own pose; the one ending
+    with the lowest residual wins.
     """
     names = [n for n in targets if n in observed]
-    if not names:
+    if not names or not relations:
         raise ValueError("no observed child part is in a chosen relation")
     clouds = [_subsample(np.asarray(observed[n]), ICP_POINTS, rng) for n in names]
-    trees = [cKDTree(targets[n]) for n in names]
-    target_points = [np.asarray(targets[n]) for n in names]
-    best = min((_icp(clouds, trees, target_points, T) for T in starts), key=lambda r: r[1])
-    return Placement(best[0], best[1], float(np.exp(-best[1] / CONFIDENCE_SCALE_M)))
+    surfaces = [(cloud, cKDTree(targets[n]), np.asarray(targets[n]))
+                for cloud, n in zip(clouds, names, strict=True)]
+    pinned = (np.concatenate([child for child, _ in relations]),
+              np.concatenate([parent for _, parent in relations]),
+              np.concatenate([np.full(len(c), 1.0 / (len(c) * len(relations)))
+                              for c, _ in relations]))
+    fits = [_icp(surfaces, pinned, kabsch(child, parent)) for child, parent in relations]
+    T, residual = min(fits, key=lambda fit: fit[1])
+    return Placement(T, residual, float(np.exp(-residual / CONFIDENCE_SCALE_M)))
 
 
-def _icp(clouds: list[np.ndarray], trees: list[cKDTree], targets: list[np.ndarray],
-         T: np.ndarray) -> tuple[np.ndarray, float]:
+def _icp(surfaces: list[tuple[np.ndarray, cKDTree, np.ndarray]],
+         pinned: tuple[np.ndarray, np.ndarray, np.ndarray], T: np.ndarray
+         ) -> tuple[np.ndarray, float]:
+    """Weighted trimmed ICP of ``surfaces`` (cloud, target tree, target points) with the fixed
+    correspondences ``pinned`` (source, target, weights summing to 1); the pose and the
+    relations' weighted mean residual."""
+    source, target, weight = pinned
+    n_surface = sum(len(cloud) for cloud, _, _ in surfaces)
     residual = np.inf
     for _ in range(ICP_ITERATIONS):
         sources, matches, dists = [], [], []
-        for cloud, tree, target in zip(clouds, trees, targets, strict=True):
-            moved = transform_points(T, cloud)
-            d, idx = tree.query(moved, k=1)
+        for cloud, tree, points in surfaces:
+            d, idx = tree.query(transform_points(T, cloud), k=1)
             sources.append(cloud)
-            matches.append(target[idx])
+            matches.append(points[idx])
             dists.append(d)
         d = np.concatenate(dists)
         keep = d <= np.quantile(d, 1.0 - ICP_TRIM)
-        new_residual = float(d[keep].mean())
-        T = kabsch(np.concatenate(sources)[keep], np.concatenate(matches)[keep])
-        if residual - new_residual < 1e-7:
+        surface_weight = np.full(int(keep.sum()), SURFACE_WEIGHT / max(n_surface, 1))
+        T = kabsch(np.concatenate([np.concatenate(sources)[keep], source]),
+                   np.concatenate([np.concatenate(matches)[keep], target]),
+                   np.concatenate([surface_weight, weight]))
+        new_residual = float(weight @ np.linalg.norm(transform_points(T, source) - target,
+                                                     axis=1))
+        if abs(residual - new_residual) < 1e-7:
             break
         residual = new_residual
-    return T, min(residual, new_residual)
+    return T, new_residual
 
 
 def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:

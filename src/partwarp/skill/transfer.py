@@ -238,18 +238,19 @@ def _fit(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray], met
     return fit_object(model, seen.clouds, mode, method.variant, rng, options)
 
 
-def _relative_poses(interactions: Mapping[Pair, InteractionPoints], relations: RelationSet,
-                    child_units: Mapping[str, ShapeModel], parent_units: Mapping[str, ShapeModel],
-                    child_fit: ObjectFit, parent_fit: ObjectFit) -> dict[Pair, np.ndarray]:
-    """Relation -> (4, 4) child placement from its warped interaction points (Kabsch)."""
-    poses = {}
+def _point_pairs(interactions: Mapping[Pair, InteractionPoints],
+                 child_units: Mapping[str, ShapeModel], parent_units: Mapping[str, ShapeModel],
+                 relations: RelationSet, child_fit: ObjectFit, parent_fit: ObjectFit
+                 ) -> dict[Pair, tuple[np.ndarray, np.ndarray]]:
+    """Relation -> its warped child-side and parent-side interaction points, (n, 3) each, world;
+    relations whose parts the observation lacks are left out."""
+    pairs = {}
     for c, p in relations:
-        if c not in child_fit.fits or p not in parent_fit.fits:
-            continue  # a part the observation lacks: its relations cannot be used
-        ip = interactions[(c, p)]
-        poses[(c, p)] = kabsch(ip.child_points(child_units[c], child_fit.fits[c]),
-                               ip.parent_points(parent_units[p], parent_fit.fits[p]))
-    return poses
+        if c in child_fit.fits and p in parent_fit.fits:
+            ip = interactions[(c, p)]
+            pairs[(c, p)] = (ip.child_points(child_units[c], child_fit.fits[c]),
+                             ip.parent_points(parent_units[p], parent_fit.fits[p]))
+    return pairs
 
 
 def _place(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping[str, ShapeModel],
@@ -257,21 +258,22 @@ def _place(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping[str, Sha
            relations: RelationSet, child_fit: ObjectFit, parent_fit: ObjectFit,
            observed: Mapping[str, np.ndarray], rng: np.random.Generator
            ) -> tuple[Placement, dict[Pair, np.ndarray]]:
-    """Relative poses of ``relations`` and the final pose fitted to them."""
+    """The final pose fitted to ``relations`` (:func:`fit_placement`), and each relation's own
+    pose (the Kabsch alignment of its points alone)."""
     interactions, child_units, parent_units = skill_parts
-    poses = _relative_poses(interactions, relations, child_units, parent_units, child_fit,
-                            parent_fit)
-    if not poses:
+    pairs = _point_pairs(*skill_parts, relations, child_fit, parent_fit)
+    if not pairs:
         raise ValueError(f"none of the relations {relations} can be used: the observation lacks "
                          f"their parts (child missing {child_fit.missing}, parent missing "
                          f"{parent_fit.missing})")
+    poses = {r: kabsch(*pair) for r, pair in pairs.items()}
     targets: dict[str, list[np.ndarray]] = {}
     for (c, _), T in poses.items():
         fit = child_fit.fits[c]
         points = transform_points(fit.pose, fit.scale * surface_points(child_units[c], fit.latent))
         targets.setdefault(c, []).append(transform_points(T, points))
     placement = fit_placement(observed, {c: np.concatenate(t) for c, t in targets.items()},
-                              list(poses.values()), rng)
+                              list(pairs.values()), rng)
     return placement, poses
 
 
