@@ -10,16 +10,13 @@ transform (no scale) of the child is fitted to both at once by trimmed ICP:
 - the child's observed start cloud onto the moved reconstructions, as in the paper
   (correspondences respect part identity; together ``SURFACE_WEIGHT``).
 
-On new shapes the relations disagree, each keeping the child where the demonstration had it
-relative to its own two parts, and the interaction points make their compromise an equal one:
-a peg between a mug's handle and cup wall comes out between the two (the handle's relation
-alone keeps it at the demonstrated distance from the handle, the wall's from the wall). With
-the surfaces alone, as in the paper, the cup's large surface won and left the peg 10-16 mm from
-the opening's centre towards the wall on wide handles: 87 and 89 of 100 `wide` trials
-(10 demonstrations each, seeds 1000 and 1001) against 94 and 92 with this fit; bowl on mug, 96
-either way. The price: the cup's relation, whose yaw partial clouds hardly show, now tilts the
-placement as much as the handle's, and on the demonstration's own objects the rotation is worse
-(p90 5 degrees against 2, `benchmarks/transfer.py`). The weighted mean distance left between
+The interaction points tie the placement to what each relation's own Kabsch pose says; the
+surfaces, with their long lever arms, pin the rotation better than points on a thin peg (the
+points alone left a mug turned 12 degrees on its own objects). Measured on identical `wide`
+trials of mug on rack (100 each, 10 demonstrations, seeds 1000 and 1001): 94 and 92 successes
+with this fit, against 87 and 89 with the surfaces alone (the paper's fit) and 95 and 92 with
+the points alone; bowl on mug 96 either way. The price: on the demonstration's own objects the
+rotation is worse (`benchmarks/results/transfer.md`). The weighted mean distance left between
 the relations' points measures their disagreement (and the fits') and gives the transfer's
 confidence.
 

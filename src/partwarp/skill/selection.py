@@ -22,10 +22,13 @@ paper, which scores every pair within the interaction distance.
 
 Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied and
 the largest of them wins (then the one whose pairs lie closest, then the lowest score): a set
-is given up only for one that transfers the demonstration onto itself clearly better. Small
-score differences come from the fits of the demonstration's own objects, while on new shapes
-more relations win: on mug on rack, both relations scored up to 1.4 times the handle's alone,
-and still hung `wide` mugs better (40 against 36 of 45 trials on 3 such demonstrations).
+is given up only for one that transfers the demonstration onto itself clearly better. Measured
+with the paper's surface-only final fit, where small score differences came from the fits of
+the demonstration's own objects: on mug on rack, both relations scored up to 1.4 times the
+handle's alone, and still hung `wide` mugs better (40 against 36 of 45 trials on 3 such
+demonstrations). With the final fit of :mod:`partwarp.skill.placement`, the handle's relation
+alone self-transfers 3-7 times better than both on most mug demonstrations and is kept there;
+keeping both regardless did worse (84 against 94 of 100 `wide` trials, seed 1000).
 """
 
 from __future__ import annotations
