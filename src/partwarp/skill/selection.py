@@ -14,11 +14,10 @@ the pairs that hold the parent part from the other side (the child parts on eith
 handle, 7-17 mm below a bowl resting on its rim), says where the child was, not what held it:
 self-transfers of the demonstration's own objects cannot tell it from the real one, while on
 new mugs it moves the bowl off the rim's centre (median 9-14 mm, against 1.4-1.9 mm by the cup
-alone, 15 trials on each of 4 demonstrations). A peg through a mug's handle, on the other hand,
-lies between the handle and the cup's wall, often further from the wall: the handle's relation
-alone keeps the peg at the demonstrated distance from the handle, so on a wider handle it ends
-near the handle and clips; the wall's relation holds the other side. This departs from the
-paper, which scores every pair within the interaction distance.
+alone; 15 trials on each of 4 demonstrations, 3 for the cup alone). A peg through a mug's
+handle, on the other hand, lies between the handle and the cup's wall, often further from the
+wall: both are candidates, and the scores choose between them. This departs from the paper,
+which scores every pair within the interaction distance.
 
 Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied and
 the largest of them wins (then the one whose pairs lie closest, then the lowest score): a set
