@@ -14,6 +14,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -90,19 +91,15 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options)
     bar = tqdm(total=config.demos, desc=f"{config.task}: learning from demonstrations",
                unit="demo", disable=not progress, file=sys.stderr)
-    with bar:
-        if workers == 1 or config.demos == 1:
-            lessons = []
-            for d in range(config.demos):
-                lessons.append(learn(d))
-                bar.update()
-        else:
-            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-            with mp.get_context(method).Pool(min(workers, config.demos)) as pool:
-                lessons = []
-                for lesson in pool.imap(learn, range(config.demos)):
-                    lessons.append(lesson)
-                    bar.update()
+    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+    serial = workers == 1 or config.demos == 1
+    lessons = []
+    with bar, (nullcontext() if serial
+               else mp.get_context(method).Pool(min(workers, config.demos))) as pool:
+        made = pool.imap(learn, range(config.demos)) if pool else map(learn, range(config.demos))
+        for lesson in made:
+            lessons.append(lesson)
+            bar.update()
     return Bench(config, get_task(config.task), tuple(lessons), dict(test_objects or {}))
 
 

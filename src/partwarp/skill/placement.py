@@ -105,14 +105,14 @@ def relative_pose_error(T_a: np.ndarray, T_b: np.ndarray,
 
 def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.ndarray],
                   relations: Sequence[tuple[np.ndarray, np.ndarray]],
-                  rng: np.random.Generator) -> Placement:
+                  starts: Sequence[np.ndarray], rng: np.random.Generator) -> Placement:
     """Fit one rigid transform of the child (module docstring).
 
     ``observed[a]`` (n_a, 3): the child's seen part ``a``; ``targets[a]`` (m_a, 3): its
     reconstruction moved by the chosen relations (only parts present in both are used);
     ``relations``: per relation its child-side points (k, 3; the child at its start) and
-    parent-side points (k, 3). The fit starts from each relation's own pose; the one ending
-    with the lowest residual wins.
+    parent-side points (k, 3); ``starts``: (4, 4) initial guesses (the relations' own poses),
+    the one ending with the lowest residual wins.
     """
     names = [n for n in targets if n in observed]
     if not names or not relations:
@@ -124,7 +124,7 @@ def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.n
               np.concatenate([parent for _, parent in relations]),
               np.concatenate([np.full(len(c), 1.0 / (len(c) * len(relations)))
                               for c, _ in relations]))
-    fits = [_icp(surfaces, pinned, kabsch(child, parent)) for child, parent in relations]
+    fits = [_icp(surfaces, pinned, T) for T in starts]
     T, residual = min(fits, key=lambda fit: fit[1])
     return Placement(T, residual, float(np.exp(-residual / CONFIDENCE_SCALE_M)))
 

@@ -51,7 +51,6 @@ OPPOSITE_COS = -0.75  # sides at least this opposed (cosine) hold the parent par
 # to 0.95 (same 30 demonstrations)
 
 
-
 def exhaustive_search(pairs: Sequence[Pair], score: Callable[[RelationSet], float]
                       ) -> dict[RelationSet, float]:
     """Score of every non-empty subset of ``pairs``."""

@@ -260,7 +260,7 @@ def _place(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping[str, Sha
            ) -> tuple[Placement, dict[Pair, np.ndarray]]:
     """The final pose fitted to ``relations`` (:func:`fit_placement`), and each relation's own
     pose (the Kabsch alignment of its points alone)."""
-    interactions, child_units, parent_units = skill_parts
+    child_units = skill_parts[1]
     pairs = _point_pairs(*skill_parts, relations, child_fit, parent_fit)
     if not pairs:
         raise ValueError(f"none of the relations {relations} can be used: the observation lacks "
@@ -273,7 +273,7 @@ def _place(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping[str, Sha
         points = transform_points(fit.pose, fit.scale * surface_points(child_units[c], fit.latent))
         targets.setdefault(c, []).append(transform_points(T, points))
     placement = fit_placement(observed, {c: np.concatenate(t) for c, t in targets.items()},
-                              list(pairs.values()), rng)
+                              list(pairs.values()), list(poses.values()), rng)
     return placement, poses
 
 
