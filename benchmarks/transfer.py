@@ -40,8 +40,9 @@ from partwarp.geometry import (
     yaw_matrix,
 )
 from partwarp.objects import get_family
+from partwarp.observation import Observation
 from partwarp.observe import observe_objects
-from partwarp.skill import Observation, hang_mug, learn_skill, transfer
+from partwarp.skill import hang_mug, learn_skill, transfer
 from partwarp.skill.placement import relative_pose_error
 
 METHODS = ("psw", "iw")
@@ -55,13 +56,13 @@ def random_pose(rng: np.random.Generator, y_range: tuple[float, float]) -> np.nd
 
 def four_views(mug, rack, rng: np.random.Generator) -> tuple[Observation, Observation]:
     """The posed mug and rack as four cameras around the scene see them, with the cameras."""
-    clouds, cameras = observe_objects([mug, rack], rng)
-    return Observation(clouds[0], cameras), Observation(clouds[1], cameras)
+    seen_mug, seen_rack = observe_objects([mug, rack], rng)
+    return seen_mug, seen_rack
 
 
 def seen(observation: Observation, cameras_known: bool) -> Observation:
     """The observation, without its cameras' positions unless they are known."""
-    return observation if cameras_known else Observation(observation.clouds)
+    return observation if cameras_known else observation.without_viewpoints()
 
 
 def peg_error(placement: np.ndarray, mug, rack) -> float:
@@ -100,9 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         moves = [random_pose(trial, (-0.3, -0.2)), random_pose(trial, (0.075, 0.2))]
         expected = moves[1] @ invert_pose(rack_pose) @ complete.transform @ mug_start @ (
             invert_pose(moves[0]))
-        moved = {d: tuple(Observation(clouds, demos[d].viewpoints).moved(move @ invert_pose(start))
-                          for clouds, move, start in ((demos[d].child, moves[0], mug_start),
-                                                      (demos[d].parent, moves[1], rack_pose)))
+        moved = {d: tuple(view.moved(move @ invert_pose(start))
+                          for view, move, start in zip(demos[d].observations(), moves,
+                                                       (mug_start, rack_pose), strict=True))
                  for d in DEMOS}
         # the same objects at the same new poses, seen afresh by the cameras
         own_clouds = four_views(demo_mug.transformed(moves[0]), demo_rack.transformed(moves[1]),

@@ -119,8 +119,8 @@ def test_a_few_trial_smoke_run_writes_resumable_results(tmp_path, bench):
 
 def test_the_demonstration_is_what_the_cameras_saw(bench):
     demo = bench.lessons[0].demo
-    assert demo.viewpoints == tuple(tuple(c.position.tolist())
-                                    for c in rndf_cameras(bench.config.resolution))
+    np.testing.assert_array_equal(demo.viewpoints, [c.position for c in
+                                                    rndf_cameras(bench.config.resolution)])
     # partial clouds: the child's underside, on the table, is never seen (a tenth of the points
     # of a complete mug or bowl would lie on it)
     child = np.concatenate(list(demo.child.values()))

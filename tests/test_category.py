@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 from partwarp.category import CategoryModel, fit_object, train_category
 from partwarp.geometry import make_pose, nearest_distances
 from partwarp.objects import get_family
-from partwarp.observe import observe, orbit_camera
+from partwarp.observation import orbit_camera
+from partwarp.observe import observe
 from partwarp.relations import LabelRule, find_adjacency, near_labels, part_labellings
 from partwarp.warp import fit_shape
 
@@ -27,7 +28,7 @@ def _view(obj, yaw_deg: float, camera_azimuth_deg: float, elevation_deg: float, 
     world = obj.transformed(pose)
     camera = orbit_camera(pose[:3, 3] + [0, 0, 0.05], 0.5, camera_azimuth_deg, elevation_deg)
     clouds = observe({n: p.mesh for n, p in world.parts.items()}, camera,
-                     np.random.default_rng(seed))
+                     np.random.default_rng(seed)).clouds
     return world, clouds
 
 
@@ -87,7 +88,7 @@ def test_a_category_without_relations_fits_exactly_as_a_single_part():
     cloud = get_family("bowl").sample("wide", np.random.default_rng(5)).sample_points(
         800, np.random.default_rng(6))["bowl"]
     together = fit_object(model, {"bowl": cloud}, variant="labels", rng=3).fits["bowl"]
-    alone = fit_shape(model.parts["bowl"], cloud, "upright", np.random.default_rng(3))
+    alone = fit_shape(model.parts["bowl"], cloud, rng=np.random.default_rng(3))
     assert np.array_equal(together.pose, alone.pose)
     assert np.array_equal(together.latent, alone.latent)
 
@@ -124,7 +125,7 @@ def test_a_peg_steeper_than_any_in_training_is_fitted_at_its_tilt(mug_model):
     for seed in range(3):
         steep = racks.sample("narrow", np.random.default_rng(seed))  # 50-65 degrees
         clouds = steep.sample_part_points(1500, np.random.default_rng(seed))
-        fit = fit_object(model, clouds, "upright", rng=seed)
+        fit = fit_object(model, clouds, mode="upright", rng=seed)
         axis = steep.frames["peg_tip"][:3, 3] - steep.frames["peg_base"][:3, 3]
         points = fit.fits["branch"].points(model.parts["branch"])
         main = np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][0]

@@ -59,7 +59,7 @@ def test_a_demonstration_seen_by_cameras_keeps_their_positions(workspace, tmp_pa
     out = tmp_path / "seen.npz"
     assert main(["skill", "demo", "--seen", "--out", str(out)]) == 0
     seen, complete = Demonstration.load(out), Demonstration.load(workspace / "demo.npz")
-    assert len(seen.viewpoints) == 4 and complete.viewpoints == ()
+    assert seen.viewpoints.shape == (4, 3) and complete.viewpoints.shape == (0, 3)
     assert np.allclose(seen.transform, complete.transform)  # the same scene and placement
 
     def on_table(demo):  # share of the mug's points on its underside (the mug stands at z = 0)

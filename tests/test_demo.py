@@ -113,7 +113,7 @@ def test_a_folder_of_other_files_and_an_old_report_without_force_are_refused(
     old.mkdir()
     (old / "overview.png").write_bytes(b"")
     assert main(["demo", "--out", str(old)]) == 2
-    assert "use --force" in capsys.readouterr().err
+    assert "pass --force" in capsys.readouterr().err
 
 
 def _browser() -> str | None:

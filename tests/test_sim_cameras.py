@@ -27,8 +27,9 @@ def test_each_part_cloud_lies_on_that_part(world):
                                                                            [0.45, 0.1, TABLE_Z])
     world.reset()
     bodies = [world.spawn(o, p, fixed=True) for o, p in zip((mug, rack), poses, strict=True)]
-    clouds = observe(world, rndf_cameras(), bodies)
-    for obj, pose, cloud in zip((mug, rack), poses, clouds, strict=True):
+    cameras = rndf_cameras()
+    seen = observe(world, cameras, bodies)
+    for obj, pose, cloud in zip((mug, rack), poses, (s.clouds for s in seen), strict=True):
         assert set(cloud) == set(obj.part_names)  # every part seen, each under its own name
         truth = obj.transformed(pose).sample_part_points(20000, np.random.default_rng(0))
         for name, points in cloud.items():
@@ -46,8 +47,9 @@ def test_depth_noise_and_drop_change_the_cloud_as_asked(world):
     world.reset()
     body = world.spawn(bowl, make_pose(None, [0.45, 0.0, TABLE_Z]), fixed=True)
     cameras = rndf_cameras((160, 120))
-    clean = observe(world, cameras, [body])[0]["bowl"]
-    noisy = observe(world, cameras, [body], np.random.default_rng(0), 0.002, 0.5)[0]["bowl"]
+    clean = observe(world, cameras, [body])[0].clouds["bowl"]
+    noisy = observe(world, cameras, [body], np.random.default_rng(0), depth_noise_m=0.002,
+                    drop=0.5)[0].clouds["bowl"]
     assert len(noisy) == pytest.approx(len(clean) / 2, rel=0.1)
     with pytest.raises(ValueError, match="rng"):
         observe(world, cameras, [body], depth_noise_m=0.001)

@@ -263,11 +263,12 @@ def test_demonstration_round_trips_through_its_file(demo, tmp_path):
     assert np.array_equal(back.transform, demo.transform)
     assert all(np.array_equal(back.child[n], demo.child[n]) for n in demo.child)
     assert np.allclose(back.approach, demo.approach)
-    assert back.viewpoints == ()  # complete clouds: no cameras
+    assert back.viewpoints.shape == (0, 3)  # complete clouds: no cameras
     cameras = np.array([[0.5, 1.0, 1.2], [0.5, -1.0, 1.2]])
     seen = dataclasses.replace(demo, viewpoints=cameras)
-    assert seen.viewpoints == tuple(map(tuple, cameras.tolist()))
-    assert Demonstration.load(seen.save(tmp_path / "seen.npz")).viewpoints == seen.viewpoints
+    np.testing.assert_array_equal(seen.viewpoints, cameras)
+    np.testing.assert_array_equal(Demonstration.load(seen.save(tmp_path / "seen.npz")).viewpoints,
+                                  cameras)
 
 
 def test_skill_round_trips_and_transfers_the_same(demo, models, skills, tmp_path):

@@ -7,7 +7,8 @@ from scipy.spatial.transform import Rotation
 from partwarp.geometry import chamfer, make_pose, rotation_angle, transform_points
 from partwarp.objects import get_family
 from partwarp.objects.rack import RackParams, build_rack
-from partwarp.observe import observe, orbit_camera
+from partwarp.observation import fuse, orbit_camera
+from partwarp.observe import observe
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
 from partwarp.warp.evaluate import surface_chamfer
 
@@ -33,7 +34,7 @@ def test_a_cloud_generated_by_the_model_is_fitted_back(data, mode):
     latent = model.sample_latents(1, rng)[0]
     pose = _pose(rng, mode == "upright")
     cloud = transform_points(pose, model.generate_points(latent))
-    fit = fit_shape(model, cloud, mode, rng=0)
+    fit = fit_shape(model, cloud, mode=mode, rng=0)
     assert np.linalg.norm(fit.pose[:3, 3] - pose[:3, 3]) < 2e-3
     assert np.degrees(rotation_angle(fit.pose[:3, :3], pose[:3, :3])) < 2.0
     assert chamfer(fit.points(model), cloud) < 5e-4
@@ -45,8 +46,8 @@ def test_on_held_out_shapes_the_latent_beats_the_mean_shape(data):
     frozen = FitOptions(prior_weight=1e6, fit_scale=False)  # latent pinned to the mean
     for obj in objects:
         truth = transform_points(_pose(rng, True), obj.sample_points(1500, rng)["cup"])
-        full = fit_shape(model, truth, "upright", rng=0)
-        mean_only = fit_shape(model, truth, "upright", rng=0, options=frozen)
+        full = fit_shape(model, truth, mode="upright", rng=0)
+        mean_only = fit_shape(model, truth, mode="upright", rng=0, options=frozen)
         assert full.chamfer_m < mean_only.chamfer_m
 
 
@@ -56,10 +57,10 @@ def test_same_seed_same_fit_and_stray_points_are_tolerated(data):
     cloud = objects[0].mesh().sample(800, seed=4)
     strays = rng.uniform(-0.3, 0.3, size=(20, 3))
     noisy = np.concatenate([cloud, strays])
-    a, b = (fit_shape(model, noisy, "upright", rng=7) for _ in range(2))
+    a, b = (fit_shape(model, noisy, mode="upright", rng=7) for _ in range(2))
     np.testing.assert_array_equal(a.latent, b.latent)
     np.testing.assert_array_equal(a.pose, b.pose)
-    clean = fit_shape(model, cloud, "upright", rng=7)
+    clean = fit_shape(model, cloud, mode="upright", rng=7)
     assert np.linalg.norm(a.pose[:3, 3] - clean.pose[:3, 3]) < 3e-3
 
 
@@ -68,12 +69,12 @@ def test_label_groups_restrict_matches(data):
     cloud = objects[0].mesh().sample(600, seed=5)
     obs_labels = [(cloud[:, 2] > 0.05).astype(int)]
     mod_labels = [(model.generate_points()[:, 2] > 0.05).astype(int)]
-    fit = fit_shape(model, cloud, "upright", rng=0, observed_labels=obs_labels,
+    fit = fit_shape(model, cloud, mode="upright", rng=0, observed_labels=obs_labels,
                     model_labels=mod_labels)
     # consistent labels cost little accuracy (the model's 800 points are ~3 mm apart)
-    assert fit.chamfer_m < 1.5 * fit_shape(model, cloud, "upright", rng=0).chamfer_m
+    assert fit.chamfer_m < 1.5 * fit_shape(model, cloud, mode="upright", rng=0).chamfer_m
     with pytest.raises(ValueError, match="label 2 has observed but no model points"):
-        fit_shape(model, cloud, "upright", observed_labels=[obs_labels[0] * 2],
+        fit_shape(model, cloud, mode="upright", observed_labels=[obs_labels[0] * 2],
                   model_labels=mod_labels)
 
 
@@ -88,9 +89,8 @@ def test_a_train_cup_seen_from_one_side_is_reconstructed_within_2_5_mm():
         truth = cup.copy().apply_transform(pose)
         cam = orbit_camera(pose[:3, 3] + [0, 0, 0.05], 0.5, rng.uniform(0, 360), 25.0,
                            width=1280, height=960)  # the benchmark's camera
-        cloud = observe({"cup": truth}, cam, rng)["cup"]
-        fit = fit_shape(model, cloud, "upright", rng=0,
-                        options=FitOptions(viewpoints=(tuple(cam.position),)))
+        seen = observe({"cup": truth}, cam, rng)
+        fit = fit_shape(model, seen.clouds["cup"], rng=0, viewpoints=seen.viewpoints)
         errors.append(surface_chamfer(fit.mesh(model), truth, rng))
     # measured 0.8-1.9 mm (from the complete noise-free cloud: 0.5-0.9 mm)
     assert max(errors) < 2.5e-3, errors
@@ -102,7 +102,7 @@ def test_free_tilt_fits_a_peg_steeper_than_any_in_training():
     model = train_shape_model(train, np.random.default_rng(0), n_points=800, cpd_points=150)
     steep = racks.sample("narrow", np.random.default_rng(1))  # 50-65 degrees
     cloud = steep.parts["branch"].mesh.sample(1000, seed=0)
-    held, tilted = (fit_shape(model, cloud, "upright", rng=0,
+    held, tilted = (fit_shape(model, cloud, mode="upright", rng=0,
                               options=FitOptions(free_tilt=free)) for free in (False, True))
     true_axis = steep.frames["peg_tip"][:3, 3] - steep.frames["peg_base"][:3, 3]
     errors = [np.degrees(np.arccos(abs(_peg_axis(f.points(model)) @ true_axis)
@@ -123,13 +123,13 @@ def test_free_space_pulls_back_a_peg_reconstructed_past_its_tip():
                for yaw in (20.0, 160.0, 210.0, 330.0)]  # the benchmark's layout
     rng = np.random.default_rng(0)
     meshes = {n: p.mesh for n, p in rack.parts.items()}
-    cloud = np.concatenate([observe(meshes, c, rng)["branch"] for c in cameras])
+    seen = fuse([observe(meshes, c, rng) for c in cameras])
     base, tip = rack.frames["peg_base"][:3, 3], rack.frames["peg_tip"][:3, 3]
     axis = (tip - base) / np.linalg.norm(tip - base)
     overshoot = []
-    for views in ((), tuple(tuple(c.position) for c in cameras)):
-        fit = fit_shape(model, cloud, "upright", rng=0,
-                        options=FitOptions(viewpoints=views, free_tilt=True))
+    for views in (None, seen.viewpoints):
+        fit = fit_shape(model, seen.clouds["branch"], rng=0, viewpoints=views,
+                        options=FitOptions(free_tilt=True))
         overshoot.append(((fit.points(model) - base) @ axis).max() - np.linalg.norm(tip - base))
     # measured 31 mm without the cameras, 19 mm with them
     assert overshoot[1] < overshoot[0] - 0.008, overshoot
@@ -157,4 +157,4 @@ def test_bad_clouds(data):
     rng = np.random.default_rng(0)
     from_points = train_shape_model([rng.normal(size=(60, 3)) * 0.05 for _ in range(2)], rng)
     with pytest.raises(ValueError, match="viewpoints needs outward normals"):
-        fit_shape(from_points, np.ones((50, 3)), options=FitOptions(viewpoints=((1.0, 0.0, 0.0),)))
+        fit_shape(from_points, np.ones((50, 3)), viewpoints=[(1.0, 0.0, 0.0)])

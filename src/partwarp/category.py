@@ -29,9 +29,11 @@ import numpy as np
 import trimesh
 from tqdm import tqdm
 
+from partwarp.conventions import Mode, OutputExistsError, RandomLike, as_generator
 from partwarp.fileformat import check_header
 from partwarp.geometry import nearest_distances
 from partwarp.objects.base import PartObject
+from partwarp.observation import Observation
 from partwarp.relations import (
     LabelRule,
     find_adjacency,
@@ -81,8 +83,7 @@ class CategoryModel:
         files += [folder / "labels.npz", folder / "category.json"]
         taken = [str(f) for f in files if f.exists()]
         if taken and not overwrite:
-            raise FileExistsError(f"{', '.join(taken)} already exist(s); use --force to "
-                                  "overwrite")
+            raise OutputExistsError(f"{', '.join(taken)} already exist(s)")
         folder.mkdir(parents=True, exist_ok=True)
         for name in self.part_names:
             self.parts[name].save(folder / f"{name}.npz")
@@ -130,7 +131,7 @@ class CategoryModel:
                    tuple(meta["tilting_parts"]))
 
 
-def train_category(objects: Sequence[PartObject], rng: np.random.Generator,
+def train_category(objects: Sequence[PartObject], rng: RandomLike = 0, *,
                    rule: LabelRule | None = None, progress: bool = False,
                    metadata: Mapping | None = None, **train_options) -> CategoryModel:
     """Train part models, a whole-object model and the parts' relations from K objects.
@@ -141,6 +142,7 @@ def train_category(objects: Sequence[PartObject], rng: np.random.Generator,
     bar; ``metadata`` is stored in every model file; ``train_options`` go to
     :func:`partwarp.warp.train_shape_model`.
     """
+    rng = as_generator(rng)
     rule = rule or LabelRule()
     if len(objects) < 2:
         raise ValueError(f"a category model needs at least 2 training objects, got {len(objects)}")
@@ -224,11 +226,12 @@ class ObjectFit:
         return {n: fit.mesh(model.parts[n]) for n, fit in self.fits.items()}
 
 
-def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
-               mode: Literal["upright", "any"] = "upright", variant: Variant = "labels",
-               rng: np.random.Generator | int = 0, options: FitOptions | None = None,
-               min_points: int = 10) -> ObjectFit:
-    """Fit the parts of one observed object, given its segmented cloud (part -> (n, 3)).
+def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray | None], *,
+               mode: Mode = "upright", variant: Variant = "labels", rng: RandomLike = 0,
+               options: FitOptions | None = None, min_points: int = 10) -> ObjectFit:
+    """Fit the parts of one observed object: ``seen``, its segmented cloud (an
+    :class:`~partwarp.observation.Observation`, or bare clouds part -> (n, 3) with the cameras
+    unknown).
 
     A part whose cloud is absent or has fewer than ``min_points`` points is reported in
     ``missing``; its relations are left out of its neighbours' objectives. The height label is
@@ -236,27 +239,30 @@ def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
     Upright, the category's tilting parts (``CategoryModel.tilting``: a peg, a spout) are fitted
     with ``FitOptions.free_tilt``: their tilt varies between objects more than 5 training
     examples can warp (a rack's peg is 25-35 degrees steep in training, 10-60 degrees on
-    ``wide`` racks).
+    ``wide`` racks). With the cameras' positions every part's fit gets the free-space term.
     """
     start = time.perf_counter()
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+    if not isinstance(seen, Observation):
+        seen = Observation({n: c for n, c in seen.items() if c is not None})
+    clouds, views = seen.clouds, seen.viewpoints
     unknown = sorted(set(clouds) - set(model.part_names))
     if unknown:
         raise ValueError(f"{model.category} has no part(s) {unknown}; its parts are "
                          f"{list(model.part_names)}")
-    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    rng = as_generator(rng)
     options = options or FitOptions()
     tilted = dataclasses.replace(options, free_tilt=mode == "upright")
-    observed = {n: np.asarray(c, dtype=np.float64) for n, c in clouds.items()
-                if c is not None and len(c) >= min_points}
+    observed = {n: c for n, c in clouds.items() if len(c) >= min_points}
     missing = tuple(n for n in model.part_names if n not in observed)
     if not observed:
         raise ValueError(f"the observation holds no part of the {model.category} with at least "
                          f"{min_points} points")
     if variant == WHOLE:
         cloud = np.concatenate([observed[n] for n in model.part_names if n in observed])
-        fits = {WHOLE: fit_shape(model.whole, cloud, mode, rng, options)}
+        fits = {WHOLE: fit_shape(model.whole, cloud, mode=mode, rng=rng, options=options,
+                                 viewpoints=views)}
         return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
     fits = {}
     for name in model.part_names:
@@ -271,9 +277,10 @@ def fit_object(model: CategoryModel, clouds: Mapping[str, np.ndarray | None],
             if observed_sets:
                 obs_labels = list(observed_sets.values())
                 model_labels = [model.labels[name][k] for k in observed_sets]
-        fits[name] = fit_shape(model.parts[name], observed[name], mode, rng,
-                               tilted if name in model.tilting else options,
-                               observed_labels=obs_labels, model_labels=model_labels)
+        fits[name] = fit_shape(model.parts[name], observed[name], mode=mode, rng=rng,
+                               options=tilted if name in model.tilting else options,
+                               viewpoints=views, observed_labels=obs_labels,
+                               model_labels=model_labels)
     return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
 
 

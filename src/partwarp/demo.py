@@ -31,6 +31,7 @@ from partwarp.bench import (
 )
 from partwarp.bench.tasks import get_task
 from partwarp.cache import ModelCache
+from partwarp.conventions import OutputExistsError
 from partwarp.viz.report import REPORT_MARKER
 
 REPORT, OVERVIEW = "report.html", "overview.png"
@@ -58,7 +59,7 @@ def check_output(out: Path, force: bool) -> None:
     """Refuse an output folder that holds anything but a previous demo report, or a previous
     report without ``force``."""
     if out.exists() and not out.is_dir():
-        raise FileExistsError(f"{out} is a file, not a folder; choose another --out")
+        raise FileExistsError(f"{out} is a file, not a folder; choose another output folder")
     if not out.is_dir():
         return
     foreign = sorted(p.name for p in out.iterdir() if p.name not in DEMO_FILES)
@@ -67,12 +68,12 @@ def check_output(out: Path, force: bool) -> None:
         foreign.append(REPORT)
     if foreign:
         raise FileExistsError(f"{out} holds files that are not a partwarp demo report "
-                              f"({', '.join(foreign)}); choose another --out")
+                              f"({', '.join(foreign)}); choose another output folder")
     if any((out / f).exists() for f in DEMO_FILES) and not force:
-        raise FileExistsError(f"{out} already holds a demo report; use --force to overwrite it")
+        raise OutputExistsError(f"{out} already holds a demo report")
 
 
-def run_demo(task: str = "mug-on-rack", n: int = 5, out: str | Path = "partwarp-demo",
+def run_demo(task: str = "mug-on-rack", *, n: int = 5, out: str | Path = "partwarp-demo",
              seed: int = 0, force: bool = False, progress: bool = True, n_train: int = 5,
              cache_dir: str | Path | None = None, command: str | None = None,
              **train_options: Any) -> DemoResult:
@@ -85,7 +86,7 @@ def run_demo(task: str = "mug-on-rack", n: int = 5, out: str | Path = "partwarp-
     """
     get_task(task)
     if n < 1:
-        raise ValueError(f"--n must be at least 1, got {n}")
+        raise ValueError(f"the demo needs at least 1 test trial, got n={n}")
     out = Path(out)
     check_output(out, force)
     missing = sorted({extra for module, extra in _NEEDS.items()

@@ -16,80 +16,49 @@ viewing ray.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
 from scipy.ndimage import minimum_filter
 
+from partwarp.conventions import RandomLike, as_generator
+from partwarp.observation import (
+    RNDF_DISTANCE_M,
+    RNDF_ELEVATION_DEG,
+    RNDF_YAWS_DEG,
+    Camera,
+    Observation,
+    fuse,
+    orbit_camera,
+    yaw_to_azimuth,
+)
+
 if TYPE_CHECKING:
     from partwarp.objects.base import PartObject
-
-RNDF_YAWS = (20.0, 160.0, 210.0, 330.0)  # azimuths (deg) of the R-NDF layout's four cameras
-
-
-@dataclass(frozen=True)
-class Camera:
-    """A pinhole depth camera at ``position`` looking at ``look_at`` (world, metres).
-
-    ``up`` fixes the roll (the image's up direction). Defaults mimic the benchmark cameras of
-    the R-NDF harness: 640 x 480 pixels, 60 degree field of view.
-    """
-
-    position: tuple[float, float, float]
-    look_at: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    fov_deg: float = 60.0
-    width: int = 640
-    height: int = 480
-
-    def rotation(self) -> np.ndarray:
-        """(3, 3) world -> camera rotation; camera axes x right, y down, z forward."""
-        forward = np.subtract(self.look_at, self.position).astype(np.float64)
-        norm = np.linalg.norm(forward)
-        if norm == 0:
-            raise ValueError("camera position and look_at coincide")
-        forward /= norm
-        right = np.cross(forward, self.up)
-        if np.linalg.norm(right) < 1e-9:
-            raise ValueError("camera up vector is parallel to the viewing direction")
-        right /= np.linalg.norm(right)
-        down = np.cross(forward, right)
-        return np.stack([right, down, forward])
-
-    @property
-    def focal_px(self) -> float:
-        return 0.5 * self.height / np.tan(np.radians(self.fov_deg) / 2.0)
-
-
-def orbit_camera(target: np.ndarray, distance: float, azimuth_deg: float,
-                 elevation_deg: float, **kwargs) -> Camera:
-    """A camera ``distance`` metres from ``target``, at an azimuth (about +z) and an elevation."""
-    az, el = np.radians(azimuth_deg), np.radians(elevation_deg)
-    offset = distance * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
-    target = np.asarray(target, dtype=np.float64)
-    return Camera(tuple(target + offset), tuple(target), **kwargs)
 
 
 def observe(
     meshes: Mapping[str, trimesh.Trimesh],
     camera: Camera,
-    rng: np.random.Generator,
-    noise_std: float = 0.001,
+    rng: RandomLike = 0,
+    *,
+    depth_noise_m: float = 0.001,
     max_points: int | None = 2000,
     samples_per_pixel: float = 4.0,
     hole_depth: float = 0.01,
-) -> dict[str, np.ndarray]:
+) -> Observation:
     """What ``camera`` sees of ``meshes`` (part name -> mesh in the world frame).
 
-    Returns part name -> (n_i, 3) visible points in the world frame (possibly (0, 3)), with
-    Gaussian depth noise of ``noise_std`` metres. If more than ``max_points`` pixels see a
-    part, a random subset of that size is kept (per part, so a small part keeps all it has).
+    Returns the visible points of each part that the camera sees (world frame), with Gaussian
+    depth noise of ``depth_noise_m`` metres, and the camera's position. If more than
+    ``max_points`` pixels see a part, a random subset of that size is kept (per part, so a
+    small part keeps all it has).
     """
     if not meshes:
         raise ValueError("observe needs at least one mesh")
-    R, origin, f = camera.rotation(), np.asarray(camera.position, np.float64), camera.focal_px
+    rng = as_generator(rng)
+    R, origin, f = camera.rotation, camera.position, camera.focal_px
     names = list(meshes)
     # dense samples: the pixel footprint at the nearest vertex's depth sets the density
     depth_min = min(float(((np.asarray(m.vertices) - origin) @ R[2]).min())
@@ -127,24 +96,27 @@ def observe(
             for k in per_part]))]
     rays = pts[visible] - origin
     rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    noisy = pts[visible] + rays * rng.normal(scale=noise_std, size=(len(visible), 1))
-    return {name: noisy[lab[visible] == i] for i, name in enumerate(names)}
+    noisy = pts[visible] + rays * rng.normal(scale=depth_noise_m, size=(len(visible), 1))
+    seen = {name: noisy[lab[visible] == i] for i, name in enumerate(names)}
+    return Observation({n: c for n, c in seen.items() if len(c)}, origin[None])
 
 
-def observe_objects(objects: Sequence[PartObject], rng: np.random.Generator,
-                    distance: float = 1.0, elevation_deg: float = 25.0,
-                    yaws: Sequence[float] = RNDF_YAWS, max_points: int | None = 600,
-                    noise_std: float = 0.001
-                    ) -> tuple[list[dict[str, np.ndarray]], tuple[tuple[float, ...], ...]]:
-    """What cameras around the posed ``objects`` (world frame) see of each: one fused
-    ``{part: (n, 3)}`` per object (the objects hide each other where they do; a part no camera
-    saw is absent), and the cameras' positions. The cameras look at the centre of the objects'
-    bounding boxes from ``distance`` m at ``elevation_deg``, one per azimuth in ``yaws``."""
+def observe_objects(objects: Sequence[PartObject], rng: RandomLike = 0, *,
+                    distance: float = RNDF_DISTANCE_M,
+                    elevation_deg: float = RNDF_ELEVATION_DEG,
+                    yaws_deg: Sequence[float] = RNDF_YAWS_DEG, max_points: int | None = 600,
+                    depth_noise_m: float = 0.001) -> list[Observation]:
+    """What cameras around the posed ``objects`` (world frame) see of each, fused over the
+    cameras (the objects hide each other where they do). The cameras look at the centre of the
+    objects' bounding boxes from ``distance`` m at ``elevation_deg``, one per PyBullet yaw in
+    ``yaws_deg`` (the simulator's R-NDF layout by default)."""
+    rng = as_generator(rng)
     meshes = {f"{i}/{n}": p.mesh for i, obj in enumerate(objects) for n, p in obj.parts.items()}
     focus = np.mean([obj.mesh().bounds.mean(axis=0) for obj in objects], axis=0)
-    cameras = [orbit_camera(focus, distance, yaw, elevation_deg) for yaw in yaws]
-    views = [observe(meshes, c, rng, noise_std=noise_std, max_points=max_points)
+    cameras = [orbit_camera(focus, distance, yaw_to_azimuth(yaw), elevation_deg)
+               for yaw in yaws_deg]
+    views = [observe(meshes, c, rng, depth_noise_m=depth_noise_m, max_points=max_points)
              for c in cameras]
-    clouds = [{n: np.concatenate([v[f"{i}/{n}"] for v in views]) for n in obj.parts
-               if sum(len(v[f"{i}/{n}"]) for v in views)} for i, obj in enumerate(objects)]
-    return clouds, tuple(c.position for c in cameras)
+    return [fuse([Observation({n: v.clouds[f"{i}/{n}"] for n in obj.parts
+                               if f"{i}/{n}" in v.clouds}, v.viewpoints) for v in views])
+            for i, obj in enumerate(objects)]

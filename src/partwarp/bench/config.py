@@ -74,7 +74,7 @@ class BenchConfig:
         return record
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TrialResult:
     """One method on one trial. ``failure``: the success check's (None on success), or
     ``"error"`` with the exception in ``error``; ``timings`` in seconds (``transfer_s`` is the

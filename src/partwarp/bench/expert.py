@@ -11,12 +11,11 @@ accepts.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 
 from partwarp.bench.tasks import Scene, Task
 from partwarp.geometry import invert_pose, make_pose
+from partwarp.observation import Observation
 from partwarp.sim.world import World
 from partwarp.skill import Demonstration
 
@@ -45,17 +44,16 @@ def oracle_placement(world: World, task: Task, scene: Scene) -> np.ndarray:
     return expert @ invert_pose(scene.child_pose)  # nothing clears: the success check will say
 
 
-def expert_demonstration(world: World, task: Task, scene: Scene,
-                         child_clouds: Mapping[str, np.ndarray],
-                         parent_clouds: Mapping[str, np.ndarray],
-                         viewpoints: tuple[tuple[float, float, float], ...] = ()
-                         ) -> Demonstration:
+def expert_demonstration(world: World, task: Task, scene: Scene, child_seen: Observation,
+                         parent_seen: Observation) -> Demonstration:
     """A demonstration of ``task`` on ``scene``: the oracle's placement, with the objects as
-    the cameras at ``viewpoints`` saw them at their start poses (``child_clouds``,
-    ``parent_clouds``: part -> (n, 3) world points), as a robot sees a demonstration."""
+    the cameras saw them at their start poses, as a robot sees a demonstration (both seen by
+    the same cameras)."""
     transform = oracle_placement(world, task, scene)
     approach = -task.clearing(scene.parent.transformed(scene.parent_pose))[0]
     return Demonstration(
-        scene.child.category, scene.parent.category, child_clouds, parent_clouds, transform,
-        tuple(approach), {"expert": True, "task": task.name, "child": dict(scene.child.params),
-                          "parent": dict(scene.parent.params)}, viewpoints)
+        scene.child.category, scene.parent.category, child_seen.clouds, parent_seen.clouds,
+        transform, tuple(approach), {"expert": True, "task": task.name,
+                                     "child": dict(scene.child.params),
+                                     "parent": dict(scene.parent.params)},
+        child_seen.viewpoints)

@@ -7,20 +7,20 @@ import numpy as np
 
 from partwarp.bench.config import BenchConfig
 from partwarp.bench.tasks import Scene
+from partwarp.observation import Observation
 from partwarp.sim.cameras import observe, rndf_cameras
 from partwarp.sim.world import World
 
 
 def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.random.Generator
-                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
-                             tuple[tuple[float, float, float], ...]]:
-    """The scene's child and parent clouds as the four cameras see them at their start poses,
-    and the cameras' positions if the methods are to know them (``config.viewpoints``)."""
+                  ) -> tuple[Observation, Observation]:
+    """The scene's child and parent as the four cameras see them at their start poses, with the
+    cameras' positions if the methods are to know them (``config.viewpoints``)."""
     world.reset()
     bodies = [world.spawn(scene.child, scene.child_pose, fixed=True),
               world.spawn(scene.parent, scene.parent_pose, fixed=True)]
-    cameras = rndf_cameras(config.resolution)
-    child_clouds, parent_clouds = observe(world, cameras, bodies, rng, config.depth_noise_m,
-                                          config.drop)
-    views = tuple(tuple(c.position.tolist()) for c in cameras) if config.viewpoints else ()
-    return child_clouds, parent_clouds, views
+    child, parent = observe(world, rndf_cameras(config.resolution), bodies, rng,
+                            depth_noise_m=config.depth_noise_m, drop=config.drop)
+    if not config.viewpoints:
+        return child.without_viewpoints(), parent.without_viewpoints()
+    return child, parent

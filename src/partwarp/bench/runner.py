@@ -37,8 +37,9 @@ from partwarp.bench.success import Outcome, check_placement
 from partwarp.bench.tasks import Scene, sample_scene
 from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
+from partwarp.observation import Observation
 from partwarp.sim.world import World
-from partwarp.skill import Observation, Transfer, transfer
+from partwarp.skill import Transfer, transfer
 
 
 def _draw(bench: Bench, category: str, rng: np.random.Generator) -> PartObject:
@@ -75,13 +76,13 @@ class RowDetails:
 
 @dataclass(frozen=True, eq=False)
 class TrialDetails:
-    """Everything one trial made: its scene, the observed clouds every method got (part ->
-    (n, 3) world points, at the start poses) and row name -> :class:`RowDetails`."""
+    """Everything one trial made: its scene, what every method saw of the child and the parent
+    at their start poses, and row name -> :class:`RowDetails`."""
 
     index: int
     scene: Scene
-    child_clouds: dict[str, np.ndarray]
-    parent_clouds: dict[str, np.ndarray]
+    child_seen: Observation
+    parent_seen: Observation
     rows: dict[str, RowDetails]
 
     @property
@@ -106,7 +107,7 @@ def run_trial_details(bench: Bench, index: int, world: World,
     child, parent = _draw_pair(bench, rng)
     scene = sample_scene(child, parent, rng, config.pose_mode)
     start = time.perf_counter()
-    child_clouds, parent_clouds, views = observe_scene(world, scene, config, rng)
+    child_seen, parent_seen = observe_scene(world, scene, config, rng)
     observe_s = time.perf_counter() - start
     lesson = bench.lesson(index)
     framed = task.has_frames(child, parent)
@@ -121,28 +122,30 @@ def run_trial_details(bench: Bench, index: int, world: World,
                     raise ValueError("the test objects lack the task frames the expert needs")
                 placement = oracle_placement(world, task, scene)
             else:
-                moved = transfer(lesson.skills[row], Observation(child_clouds, views),
-                                 Observation(parent_clouds, views),
-                                 np.random.default_rng([config.seed, index, stream_key(row)]))
+                moved = transfer(lesson.skills[row], child_seen, parent_seen,
+                                 rng=np.random.default_rng([config.seed, index, stream_key(row)]))
                 placement = moved.placement
             timings["transfer_s"] = time.perf_counter() - start
             start = time.perf_counter()
             outcome = check_placement(world, task, scene, placement)
             timings["check_s"] = time.perf_counter() - start
         except Exception as exc:  # a failed transfer is a failed trial, recorded, not a crash
-            result = TrialResult(index, row, False, "error", _describe(exc), timings,
-                                 dict(child.params), dict(parent.params), demo=lesson.index)
+            result = TrialResult(trial=index, method=row, success=False, failure="error",
+                                 error=_describe(exc), timings=timings, child=dict(child.params),
+                                 parent=dict(parent.params), demo=lesson.index)
         else:
             result = TrialResult(
-                index, row, outcome.success, outcome.failure, None, timings,
-                dict(child.params), dict(parent.params), outcome.penetration_m,
-                outcome.normal_force_n, None if moved is None else moved.confidence,
-                outcome.paper_failure, None if moved is None else moved.settled_m,
-                demo=lesson.index,
+                trial=index, method=row, success=outcome.success, failure=outcome.failure,
+                error=None, timings=timings, child=dict(child.params),
+                parent=dict(parent.params), penetration_m=outcome.penetration_m,
+                normal_force_n=outcome.normal_force_n,
+                confidence=None if moved is None else moved.confidence,
+                paper_failure=outcome.paper_failure,
+                settled_m=None if moved is None else moved.settled_m, demo=lesson.index,
                 offset_m=task.offset(child, placement @ scene.child_pose, parent,
                                      scene.parent_pose) if framed else None)
         details[row] = RowDetails(result, placement, moved, outcome)
-    return TrialDetails(index, scene, child_clouds, parent_clouds, details)
+    return TrialDetails(index, scene, child_seen, parent_seen, details)
 
 
 def _describe(exc: Exception) -> str:
@@ -229,5 +232,5 @@ def read_results(path: str | Path, config: BenchConfig | None = None) -> list[Tr
         raise ValueError(f"{path}: not a benchmark results file (no config line)")
     if config is not None and lines[0]["config"] != json.loads(json.dumps(config.to_dict())):
         raise ValueError(f"{path}: written by a run with another configuration; use another "
-                         "--out file or the same options")
+                         "results file or the same configuration")
     return [TrialResult(**line) for line in lines[1:]]

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from partwarp import __version__
+from partwarp.conventions import OutputExistsError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,6 +30,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except OutputExistsError as err:  # the library says what exists; the flag is the CLI's
+        print(f"partwarp: error: {err}; pass --force to overwrite", file=sys.stderr)
+        return 2
     except (ValueError, FileExistsError, FileNotFoundError, RuntimeError) as err:
         print(f"partwarp: error: {err}", file=sys.stderr)
         return 2

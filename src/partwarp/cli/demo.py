@@ -28,7 +28,9 @@ def _demo(args: argparse.Namespace) -> int:
     from partwarp.bench.report import command_line
     from partwarp.demo import run_demo
 
-    result = run_demo(args.task, args.n, args.out, args.seed, args.force,
+    if args.n < 1:
+        raise ValueError(f"--n must be at least 1, got {args.n}")
+    result = run_demo(args.task, n=args.n, out=args.out, seed=args.seed, force=args.force,
                       progress=not args.quiet, command=command_line())
     print(summary_table(result.summaries))
     total = sum(result.timings.values())

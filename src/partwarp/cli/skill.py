@@ -101,9 +101,10 @@ def _demo(args: argparse.Namespace) -> int:
     if args.seen:
         from partwarp.observe import observe_objects
 
-        clouds, cameras = observe_objects([child.transformed(child_start),
-                                           parent.transformed(parent_pose)], rng)
-        demo = dataclasses.replace(demo, child=clouds[0], parent=clouds[1], viewpoints=cameras)
+        seen_child, seen_parent = observe_objects([child.transformed(child_start),
+                                                   parent.transformed(parent_pose)], rng)
+        demo = dataclasses.replace(demo, child=seen_child.clouds, parent=seen_parent.clouds,
+                                   viewpoints=seen_child.viewpoints)
     demo.save(args.out)
     seen = "as four cameras saw it" if args.seen else "complete clouds"
     print(f"wrote {args.out}: {args.task} demonstration on train objects (seed {args.seed}, "
@@ -178,7 +179,8 @@ def _read_clouds(items: list[str], side: str) -> dict[str, np.ndarray]:
 
 
 def _transfer(args: argparse.Namespace) -> int:
-    from partwarp.skill import Observation, Skill, transfer
+    from partwarp.observation import Observation
+    from partwarp.skill import Skill, transfer
     from partwarp.skill.demonstration import read_npz_with_meta
     from partwarp.skill.transfer import FORMAT_NAME, FORMAT_VERSION, SkillFileError
 

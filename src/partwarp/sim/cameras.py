@@ -1,7 +1,7 @@
 """RGB-D cameras in the simulated world: fused, part-segmented, partial point clouds.
 
-The four cameras follow the R-NDF protocol: yaws 20 / 160 / 210 / 330 degrees, pitch -25
-degrees, 0.9 m from a focus point above the table, 60 degree vertical field of view. Images
+The four cameras follow the R-NDF protocol (:mod:`partwarp.observation` gives the layout),
+looking at a focus point above the table. Images
 come from PyBullet's CPU renderer (``ER_TINY_RENDERER``) with the segmentation mask
 ``object id + (link index + 1) << 24``, so every pixel names its body and, through
 :attr:`~partwarp.sim.bodies.SimBody.link_parts`, its part: what a robot with a perfect part
@@ -13,17 +13,20 @@ and fused over the cameras. ``DEFAULT_RESOLUTION`` is below R-NDF's 640 x 480 fo
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
+from partwarp.observation import (
+    RNDF_DISTANCE_M,
+    RNDF_ELEVATION_DEG,
+    RNDF_FOV_DEG,
+    RNDF_YAWS_DEG,
+    Camera,
+    Observation,
+)
 from partwarp.sim.bodies import SimBody
 from partwarp.sim.world import TABLE_EXTENT, TABLE_Z, World
 
-YAWS_DEG = (20.0, 160.0, 210.0, 330.0)
-PITCH_DEG = -25.0
-DISTANCE_M = 0.9
-FOV_DEG = 60.0
 FOCUS = (0.45, 0.0, TABLE_Z + 0.1)
 DEFAULT_RESOLUTION = (320, 240)
 NEAR_M, FAR_M = 0.01, 10.0
@@ -32,32 +35,24 @@ WORKSPACE = (TABLE_EXTENT[0], TABLE_EXTENT[1], (TABLE_Z + 0.002, TABLE_Z + 0.6))
 _LINK_SHIFT = 24  # PyBullet packs (link index + 1) into the segmentation value's high bits
 
 
-@dataclass(frozen=True)
-class Camera:
-    """A pinhole camera: ``view`` and ``projection`` (4, 4) OpenGL matrices, image size."""
-
-    view: np.ndarray
-    projection: np.ndarray
-    width: int
-    height: int
-
-    @property
-    def position(self) -> np.ndarray:
-        """(3,) camera centre in the world frame."""
-        V = self.view
-        return -V[:3, :3].T @ V[:3, 3]
-
-
 def rndf_cameras(resolution: tuple[int, int] = DEFAULT_RESOLUTION,
                  focus: Sequence[float] = FOCUS) -> list[Camera]:
     """The four cameras of the R-NDF protocol looking at ``focus`` (world, m)."""
     import pybullet as pb
 
     width, height = resolution
-    projection = _matrix(pb.computeProjectionMatrixFOV(FOV_DEG, width / height, NEAR_M, FAR_M))
-    return [Camera(_matrix(pb.computeViewMatrixFromYawPitchRoll(list(focus), DISTANCE_M, yaw,
-                                                                PITCH_DEG, 0.0, 2)),
-                   projection, width, height) for yaw in YAWS_DEG]
+    return [Camera.from_view_matrix(
+        _matrix(pb.computeViewMatrixFromYawPitchRoll(list(focus), RNDF_DISTANCE_M, yaw,
+                                                     -RNDF_ELEVATION_DEG, 0.0, 2)),
+        fov_deg=RNDF_FOV_DEG, width=width, height=height) for yaw in RNDF_YAWS_DEG]
+
+
+def projection_matrix(camera: Camera) -> np.ndarray:
+    """(4, 4) OpenGL projection of ``camera`` with the renderer's near and far planes."""
+    import pybullet as pb
+
+    return _matrix(pb.computeProjectionMatrixFOV(camera.fov_deg, camera.width / camera.height,
+                                                 NEAR_M, FAR_M))
 
 
 def _matrix(flat: Sequence[float]) -> np.ndarray:
@@ -72,9 +67,10 @@ def render(world: World, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
     """
     import pybullet as pb
 
+    view, projection = camera.view_matrix(), projection_matrix(camera)
     _, _, _, depth, seg = pb.getCameraImage(
-        camera.width, camera.height, camera.view.T.reshape(-1).tolist(),
-        camera.projection.T.reshape(-1).tolist(), renderer=pb.ER_TINY_RENDERER,
+        camera.width, camera.height, view.T.reshape(-1).tolist(),
+        projection.T.reshape(-1).tolist(), renderer=pb.ER_TINY_RENDERER,
         flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=world.client)
     w, h = camera.width, camera.height
     u, v = np.meshgrid((np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h)
@@ -82,18 +78,18 @@ def render(world: World, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
     ndc = np.column_stack([2 * u.ravel() - 1, 1 - 2 * v.ravel(),
                            2 * np.asarray(depth, np.float64).ravel() - 1,
                            np.ones(w * h)])
-    world_h = ndc @ np.linalg.inv(camera.projection @ camera.view).T
+    world_h = ndc @ np.linalg.inv(projection @ view).T
     return world_h[:, :3] / world_h[:, 3:], np.asarray(seg, np.int64).ravel()
 
 
 def observe(world: World, cameras: Sequence[Camera], bodies: Sequence[SimBody],
-            rng: np.random.Generator | None = None, depth_noise_m: float = 0.0,
-            drop: float = 0.0) -> list[dict[str, np.ndarray]]:
-    """Fused part clouds of every body: one ``{part: (n, 3) world points}`` per body.
+            rng: np.random.Generator | None = None, *, depth_noise_m: float = 0.0,
+            drop: float = 0.0) -> list[Observation]:
+    """What ``cameras`` see of every body, fused over the cameras: one observation per body.
 
     ``depth_noise_m``: std of Gaussian noise along each camera ray; ``drop``: fraction of
     points removed at random (both need ``rng``). Points outside ``WORKSPACE`` are cropped.
-    A part no camera saw is absent from its body's dict.
+    A part no camera saw is absent from its body's observation.
     """
     if (depth_noise_m > 0 or drop > 0) and rng is None:
         raise ValueError("depth noise and dropped points need an rng")
@@ -117,7 +113,9 @@ def observe(world: World, cameras: Sequence[Camera], bodies: Sequence[SimBody],
             for link in np.unique(links[mine]):
                 part = bodies[i].link_parts[int(link)]
                 gathered[i].setdefault(part, []).append(points[mine & (links == link)])
-    return [{part: np.concatenate(chunks) for part, chunks in g.items()} for g in gathered]
+    viewpoints = np.array([c.position for c in cameras]).reshape(-1, 3)
+    return [Observation({part: np.concatenate(chunks) for part, chunks in g.items()}, viewpoints)
+            for g in gathered]
 
 
 def _in_workspace(points: np.ndarray) -> np.ndarray:

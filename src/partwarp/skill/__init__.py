@@ -3,11 +3,10 @@
 from partwarp.skill.demonstration import Demonstration, DemonstrationFileError, load_rndf
 from partwarp.skill.expert import bowl_on_mug, hang_mug
 from partwarp.skill.interaction import DELTA_M, K_ANCHORS, MAX_POINTS, InteractionPoints
-from partwarp.skill.placement import CONFIDENCE_SCALE_M, pose_distance
+from partwarp.skill.placement import CONFIDENCE_SCALE_M
 from partwarp.skill.transfer import (
     METHODS,
     Method,
-    Observation,
     Skill,
     SkillFileError,
     Transfer,
@@ -17,5 +16,5 @@ from partwarp.skill.transfer import (
 
 __all__ = ["CONFIDENCE_SCALE_M", "DELTA_M", "K_ANCHORS", "MAX_POINTS", "METHODS",
            "Demonstration", "DemonstrationFileError", "InteractionPoints", "Method",
-           "Observation", "Skill", "SkillFileError", "Transfer", "bowl_on_mug", "hang_mug",
-           "learn_skill", "load_rndf", "pose_distance", "transfer"]
+           "Skill", "SkillFileError", "Transfer", "bowl_on_mug", "hang_mug",
+           "learn_skill", "load_rndf", "transfer"]

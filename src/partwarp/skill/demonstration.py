@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.fileformat import check_header
 from partwarp.geometry import check_points, check_pose, invert_pose, make_pose, rotation_angle
+from partwarp.observation import Observation, no_viewpoints
 
 FORMAT_NAME = "partwarp.demonstration"
 FORMAT_VERSION = 1
@@ -53,7 +54,7 @@ class Demonstration:
     transform: np.ndarray
     approach: tuple[float, float, float] = DOWN
     info: Mapping[str, Any] = field(default_factory=dict)
-    viewpoints: tuple[tuple[float, float, float], ...] = ()
+    viewpoints: np.ndarray = field(default_factory=no_viewpoints)
 
     def __post_init__(self) -> None:
         for side, clouds in (("child", self.child), ("parent", self.parent)):
@@ -69,14 +70,13 @@ class Demonstration:
         a = np.asarray(self.approach, dtype=np.float64)
         if a.shape != (3,) or not np.isclose(np.linalg.norm(a), 1.0, atol=1e-6):
             raise ValueError(f"approach must be a unit 3-vector, got {self.approach!r}")
-        if len(self.viewpoints):  # stored as tuples, however given
-            views = check_points(self.viewpoints, "viewpoints")
-            object.__setattr__(self, "viewpoints", tuple(map(tuple, views.tolist())))
+        views = np.asarray(self.viewpoints, dtype=np.float64).reshape(-1, 3)
+        object.__setattr__(self, "viewpoints", check_points(views, "viewpoints", min_points=0))
 
-    def final_child(self) -> dict[str, np.ndarray]:
-        """A's part clouds moved to the final pose (world frame)."""
-        R, t = self.transform[:3, :3], self.transform[:3, 3]
-        return {n: np.asarray(c) @ R.T + t for n, c in self.child.items()}
+    def observations(self) -> tuple[Observation, Observation]:
+        """The child and the parent at their start poses, as the cameras saw them."""
+        return (Observation(self.child, self.viewpoints),
+                Observation(self.parent, self.viewpoints))
 
     def save(self, path: str | Path) -> Path:
         """Write the ``.npz`` file (format in the module docstring)."""
@@ -86,7 +86,7 @@ class Demonstration:
                 "approach": [float(v) for v in self.approach], "info": dict(self.info)}
         arrays = {**{f"child/{n}": np.asarray(c, np.float64) for n, c in self.child.items()},
                   **{f"parent/{n}": np.asarray(c, np.float64) for n, c in self.parent.items()}}
-        if self.viewpoints:
+        if len(self.viewpoints):
             arrays["viewpoints"] = np.asarray(self.viewpoints, np.float64)
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("wb") as f:  # a file object: np.savez would append ".npz" to the name
@@ -107,7 +107,7 @@ class Demonstration:
         try:
             return cls(meta["child_category"], meta["parent_category"], clouds["child"],
                        clouds["parent"], arrays["transform"], tuple(meta["approach"]),
-                       meta.get("info", {}), tuple(map(tuple, arrays.get("viewpoints", []))))
+                       meta.get("info", {}), arrays.get("viewpoints", no_viewpoints()))
         except (KeyError, ValueError) as exc:
             raise DemonstrationFileError(f"{path}: not a valid demonstration ({exc})") from exc
 

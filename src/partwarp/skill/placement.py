@@ -77,16 +77,10 @@ class Placement:
 def placement_error(T_a: np.ndarray, T_b: np.ndarray, points: np.ndarray) -> float:
     """Two-sided Chamfer (m) between ``points`` (n, 3) moved by ``T_a`` and by ``T_b``.
 
-    Unlike :func:`pose_distance` it does not count motions the child's shape cannot show: a
-    bowl turned about its own axis is placed just as well.
+    Unlike a distance between the poses it does not count motions the child's shape cannot
+    show: a bowl turned about its own axis is placed just as well.
     """
     return chamfer(transform_points(T_a, points), transform_points(T_b, points))
-
-
-def pose_distance(T_a: np.ndarray, T_b: np.ndarray) -> float:
-    """Translation distance (m) plus rotation angle (rad) between two (4, 4) poses."""
-    return float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]) + rotation_angle(T_a[:3, :3],
-                                                                          T_b[:3, :3]))
 
 
 def relative_pose_error(T_a: np.ndarray, T_b: np.ndarray,

@@ -21,12 +21,14 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from partwarp.category import WHOLE, CategoryModel, ObjectFit, Variant, fit_object
+from partwarp.conventions import Mode, RandomLike, as_generator
 from partwarp.geometry import invert_pose, kabsch, make_pose, transform_points, yaw_matrix
+from partwarp.observation import Observation, as_observation
 from partwarp.skill.demonstration import Demonstration, read_npz_with_meta
 from partwarp.skill.interaction import (
     DELTA_M,
@@ -52,7 +54,6 @@ FORMAT_VERSION = 2  # 2: the settle flag
 BACK_OFF_M = 0.05  # pre-placement distance against the approach direction
 SELF_TRIALS = 2  # re-posed copies of each demonstration that score a relation set
 _PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
-Mode = Literal["upright", "any"]
 
 
 class SkillFileError(ValueError):
@@ -210,32 +211,9 @@ class Transfer:
     timings: Mapping[str, float]
 
 
-@dataclass(frozen=True, eq=False)
-class Observation:
-    """What was seen of one object: segmented ``clouds`` (part -> (n, 3), world) and, if known,
-    the ``viewpoints`` (k, 3) of the cameras that saw it (the fit's free-space term)."""
-
-    clouds: Mapping[str, np.ndarray]
-    viewpoints: tuple[tuple[float, float, float], ...] = ()
-
-    def moved(self, pose: np.ndarray) -> Observation:
-        """The same view of the object moved rigidly by ``pose`` (4, 4), its cameras with it."""
-        views = transform_points(pose, np.reshape(self.viewpoints, (-1, 3)))
-        return Observation({n: transform_points(pose, c) for n, c in self.clouds.items()},
-                           tuple(map(tuple, views.tolist())))
-
-
-def as_observation(seen: Observation | Mapping[str, np.ndarray]) -> Observation:
-    """An :class:`Observation` of bare clouds (cameras unknown) as is."""
-    return seen if isinstance(seen, Observation) else Observation(seen)
-
-
-def _fit(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray], method: Method,
-         mode: Mode, rng: np.random.Generator, options: FitOptions | None) -> ObjectFit:
-    seen = as_observation(seen)
-    options = dataclasses.replace(options or FitOptions(),
-                                  viewpoints=tuple(map(tuple, seen.viewpoints)))
-    return fit_object(model, seen.clouds, mode, method.variant, rng, options)
+def _fit(model: CategoryModel, seen: Observation, method: Method, mode: Mode,
+         rng: np.random.Generator, options: FitOptions | None) -> ObjectFit:
+    return fit_object(model, seen, mode=mode, variant=method.variant, rng=rng, options=options)
 
 
 def _point_pairs(interactions: Mapping[Pair, InteractionPoints],
@@ -277,8 +255,8 @@ def _place(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping[str, Sha
     return placement, poses
 
 
-def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: CategoryModel,
-                method: str | Method = "psw", rng: np.random.Generator | int = 0,
+def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: CategoryModel, *,
+                method: str | Method = "psw", rng: RandomLike = 0,
                 extra_demos: Sequence[Demonstration] = (), mode: Mode = "upright",
                 delta: float = DELTA_M, max_points: int = MAX_POINTS, k: int = K_ANCHORS,
                 options: FitOptions | None = None, self_trials: int = SELF_TRIALS) -> Skill:
@@ -292,14 +270,13 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     count against any set.
     """
     method = get_method(method)
-    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    rng = as_generator(rng)
     for d in (demo, *extra_demos):
         _check_demo(d, child_model, parent_model)
     child_units, parent_units = unit_models(child_model, method), unit_models(parent_model, method)
-    child_fit = _fit(child_model, Observation(demo.child, demo.viewpoints), method, mode, rng,
-                     options)
-    parent_fit = _fit(parent_model, Observation(demo.parent, demo.viewpoints), method, mode, rng,
-                      options)
+    seen_child, seen_parent = demo.observations()
+    child_fit = _fit(child_model, seen_child, method, mode, rng, options)
+    parent_fit = _fit(parent_model, seen_parent, method, mode, rng, options)
     interactions, skipped = {}, []
     for c in child_fit.fits:
         final = dataclasses.replace(child_fit.fits[c], pose=demo.transform @ child_fit.fits[c].pose)
@@ -333,8 +310,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     anchor_pose = parent_fit.fits[relations[0][1]].pose
     approach = anchor_pose[:3, :3].T @ np.asarray(demo.approach)
     # from what was seen, not from a method's reconstruction: every method decides alike
-    seen_child = np.concatenate(list(demo.child.values()))
-    rests = ends_resting(transform_points(demo.transform, seen_child),
+    rests = ends_resting(transform_points(demo.transform,
+                                          np.concatenate(list(demo.child.values()))),
                          np.concatenate(list(demo.parent.values())), np.asarray(demo.approach))
     return Skill(method, child_model, parent_model, interactions, relations, tuple(skipped),
                  scores, approach, rests, mode, delta, k)
@@ -360,18 +337,18 @@ def _reposed(demo: Demonstration, rng: np.random.Generator
     see it as they saw it before), and the expected transform."""
     moves = [make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)), [*rng.uniform(-0.1, 0.1, 2), 0.0])
              for _ in range(2)]
-    child, parent = (Observation(clouds, demo.viewpoints).moved(move)
-                     for move, clouds in zip(moves, (demo.child, demo.parent), strict=True))
+    child, parent = (seen.moved(move)
+                     for move, seen in zip(moves, demo.observations(), strict=True))
     return child, parent, moves[1] @ demo.transform @ invert_pose(moves[0])
 
 
 def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
-             parent: Observation | Mapping[str, np.ndarray], rng: np.random.Generator | int = 0,
+             parent: Observation | Mapping[str, np.ndarray], *, rng: RandomLike = 0,
              options: FitOptions | None = None) -> Transfer:
     """Place a new child A' relative to a new parent B', each given by its observation (or
     just its segmented start clouds, world frame)."""
     start = time.perf_counter()
-    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    rng = as_generator(rng)
     method = skill.method
     child, parent = as_observation(child), as_observation(parent)
     child_fit = _fit(skill.child_model, child, method, skill.mode, rng, options)

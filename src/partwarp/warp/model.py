@@ -26,6 +26,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
+from partwarp.conventions import RandomLike, as_generator
 from partwarp.fileformat import check_header
 from partwarp.geometry import chamfer, check_points, farthest_point_sampling
 from partwarp.warp.registration import register_nonrigid
@@ -166,7 +167,8 @@ Example = trimesh.Trimesh | np.ndarray
 
 def train_shape_model(
     examples: Sequence[Example],
-    rng: np.random.Generator,
+    rng: RandomLike = 0,
+    *,
     n_components: int | None = None,
     n_points: int = 5000,
     cpd_points: int = 300,
@@ -185,6 +187,7 @@ def train_shape_model(
     PCA keeps ``n_components`` (default: K - 1, at most 8) directions and drops those whose
     variance is below ``degenerate_tol`` times the largest.
     """
+    rng = as_generator(rng)
     k = len(examples)
     if k < 2:
         raise ValueError(f"a shape model needs at least 2 training examples, got {k}")

@@ -1,0 +1,40 @@
+"""Conventions every module shares, written once: pose modes and random number generators.
+
+- A fit or a scene is ``upright`` (objects stand on the table: rotations about world +z only)
+  or ``any`` (full SE(3)): :data:`Mode`.
+- Randomness is always a :class:`numpy.random.Generator` passed in; public functions accept a
+  seed or ``None`` too (:data:`RandomLike`) and turn it into one with :func:`as_generator`. A
+  run's streams come from ``[seed, i]`` seed sequences, so streams never overlap.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, TypeAlias, get_args
+
+import numpy as np
+
+Mode: TypeAlias = Literal["upright", "any"]
+MODES: tuple[str, ...] = get_args(Mode)
+RandomLike: TypeAlias = np.random.Generator | int | None
+
+
+def as_generator(rng: RandomLike) -> np.random.Generator:
+    """``rng`` itself if a Generator, else a new Generator seeded by ``rng`` (an int, a
+    sequence of ints, or ``None`` for fresh entropy)."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, bool | float | str):
+        raise TypeError(f"rng must be a numpy Generator, an integer seed or None, got {rng!r}")
+    return np.random.default_rng(rng)
+
+
+def check_mode(mode: str) -> Mode:
+    """``mode`` if it is a pose mode, else a ValueError naming the choices."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    return mode  # type: ignore[return-value]
+
+
+class OutputExistsError(FileExistsError):
+    """An output that exists and is kept: the caller may ask to overwrite it (``force`` or
+    ``overwrite``; on the command line ``--force``)."""

@@ -1,0 +1,113 @@
+"""The fit's first stage: many rigid starts aligned at once against the mean shape.
+
+Vectorised trimmed ICP over all starts with closed-form updates (Kabsch, or a yaw Procrustes
+upright), plus the nearest-point matching within match groups that both stages share.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from partwarp.conventions import Mode
+from partwarp.warp.options import FitOptions
+
+Groups = list[tuple[np.ndarray, np.ndarray]]
+"""Match groups: (observed indices, model-point indices); each observed point of a group is
+matched to its nearest model point among the group's model points."""
+
+
+def start_rotations(mode: Mode, n_starts: int | None, rng: np.random.Generator) -> np.ndarray:
+    """(S, 3, 3) start rotations: evenly spaced yaws, or a rotation group / random rotations."""
+    if mode == "upright":
+        n = n_starts or 12
+        yaws = rng.uniform(0, 2 * np.pi / n) + np.arange(n) * 2 * np.pi / n
+        return yaw_matrices(yaws)
+    n = n_starts or 60
+    offset = Rotation.random(random_state=rng)
+    if n == 60:  # the icosahedral group covers SO(3) evenly (max gap about 37 degrees)
+        return (offset * Rotation.create_group("I")).as_matrix()
+    return (offset * Rotation.random(n, random_state=rng)).as_matrix()
+
+
+def match_points(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float):
+    """Trimmed nearest-model-point matches for every group.
+
+    Returns observed indices, model indices, weights (summing to 1) and distances, all (m,).
+    """
+    obs_all, mod_all, w_all, d_all = [], [], [], []
+    for obs, mod in groups:
+        # one tree per group and step: the model moves and warps between steps
+        d, j = kd_tree(points[mod]).query(x[obs], k=1)
+        n_keep = max(1, int(np.ceil((1.0 - trim) * len(obs))))
+        kept = np.argpartition(d, n_keep - 1)[:n_keep] if n_keep < len(obs) else slice(None)
+        obs_all.append(obs[kept])
+        mod_all.append(mod[j[kept]])
+        d_all.append(d[kept])
+        w_all.append(np.full(n_keep, 1.0 / (n_keep * len(groups))))
+    return (np.concatenate(obs_all), np.concatenate(mod_all), np.concatenate(w_all),
+            np.concatenate(d_all))
+
+
+def coarse_align(shape: np.ndarray, x: np.ndarray, groups: Groups, rotations: np.ndarray,
+                  mode: Mode, opt: FitOptions):
+    """Vectorised trimmed ICP of the mean shape from S start rotations.
+
+    Returns rotations (S, 3, 3), translations (S, 3) and the weighted mean squared residual (S,).
+    """
+    trees = [kd_tree(shape[mod]) for _, mod in groups]
+    R = rotations.copy()
+    t = x.mean(0) - np.einsum("sij,j->si", R, shape.mean(0))
+    n_groups = len(groups)
+    for it in range(opt.coarse_iterations + 1):
+        src, dst, wts, cost = [], [], [], 0.0
+        for (obs, mod), tree in zip(groups, trees, strict=True):
+            # observed points in each start's model frame: R^T (x - t), (S, m, 3)
+            z = np.einsum("sji,smj->smi", R, x[obs][None] - t[:, None])
+            d, j = tree.query(z.reshape(-1, 3), k=1)
+            d, j = d.reshape(len(R), -1), j.reshape(len(R), -1)
+            n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(obs))))
+            kept = np.argsort(d, axis=1)[:, :n_keep]
+            cost = cost + (np.take_along_axis(d, kept, 1) ** 2).mean(1) / n_groups
+            src.append(shape[mod][np.take_along_axis(j, kept, 1)])
+            dst.append(x[obs][kept])
+            wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
+        if it == opt.coarse_iterations:
+            return R, t, cost
+        R, t = weighted_rigid(np.concatenate(src, 1), np.concatenate(dst, 1),
+                               np.concatenate(wts), mode)
+    raise AssertionError("unreachable")
+
+
+def weighted_rigid(a: np.ndarray, b: np.ndarray, w: np.ndarray, mode: Mode):
+    """Batched weighted least-squares rigid maps a -> b; a, b (S, m, 3), w (m,) summing to 1.
+
+    Upright: rotation about z only (2-D Procrustes); any: Kabsch with reflection guard.
+    """
+    mu_a, mu_b = np.einsum("m,smi->si", w, a), np.einsum("m,smi->si", w, b)
+    ac, bc = a - mu_a[:, None], b - mu_b[:, None]
+    H = np.einsum("m,smi,smj->sij", w, ac, bc)
+    if mode == "upright":
+        theta = np.arctan2(H[:, 0, 1] - H[:, 1, 0], H[:, 0, 0] + H[:, 1, 1])
+        R = yaw_matrices(theta)
+    else:
+        U, _, Vt = np.linalg.svd(H)
+        sign = np.sign(np.linalg.det(np.einsum("sji,skj->sik", Vt, U)))
+        D = np.tile(np.eye(3), (len(H), 1, 1))
+        D[:, 2, 2] = sign
+        R = np.einsum("sji,sjk,slk->sil", Vt, D, U)
+    return R, mu_b - np.einsum("sij,sj->si", R, mu_a)
+
+
+def kd_tree(points: np.ndarray) -> cKDTree:
+    """A KD-tree built for one use: unbalanced, uncompacted nodes build 2-3x faster."""
+    return cKDTree(points, balanced_tree=False, compact_nodes=False)
+
+
+def yaw_matrices(yaws: np.ndarray) -> np.ndarray:
+    """(S,) angles -> (S, 3, 3) rotations about z."""
+    c, s = np.cos(yaws), np.sin(yaws)
+    R = np.zeros((len(yaws), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+    return R

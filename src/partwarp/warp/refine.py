@@ -1,0 +1,186 @@
+"""The fit's second stage: damped Gauss-Newton over latent, rotation, translation and log-scale.
+
+The objective is written out in :mod:`partwarp.warp.fit`; correspondences are recomputed each
+step, and with camera positions the model points the cameras would see are matched to observed
+points too (free space).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from partwarp.conventions import Mode
+from partwarp.warp.coarse import Groups, match_points
+from partwarp.warp.model import ShapeModel
+from partwarp.warp.options import FitOptions
+
+
+@dataclass
+class Problem:
+    """What every Gauss-Newton run of one fit shares (built once per fit)."""
+
+    model: ShapeModel
+    x: np.ndarray
+    groups: Groups
+    mode: Mode
+    opt: FitOptions
+    views: np.ndarray  # (k, 3) camera positions; (0, 3) without the free-space term
+    upright_start: np.ndarray | None = None  # free tilt: the rotation the roll prior holds to
+
+    def __post_init__(self) -> None:
+        n = self.model.n_points
+        self.base = self.model.points + self.model.mean[:n]  # (N, 3)
+        self.comps = self.model.components[:, :n]  # (d, N, 3)
+        if self.upright_start is not None:  # the mean shape's main axis, in the world
+            centred = self.base - self.base.mean(axis=0)
+            self.roll_axis = self.upright_start @ np.linalg.svd(centred, full_matrices=False)[2][0]
+        if len(self.views):
+            self.x_tree = cKDTree(self.x)
+            # visibility is a coarse z-buffer: a subset of the model points is enough
+            step = max(1, n // self.opt.visible_points)
+            self.visible_idx = np.arange(0, n, step)
+            subset = self.base[self.visible_idx]
+            self.spacing = float(np.median(cKDTree(subset).query(subset, k=2)[0][:, 1]))
+
+
+def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s: float,
+            max_iterations: int):
+    """Damped Gauss-Newton over (latent, rotation, translation, log-scale) from one state.
+
+    Returns (cost, latent, R, t, scale, chamfer_m, iterations) of the best state visited.
+    """
+    model, x, groups, mode, opt = (problem.model, problem.x, problem.groups, problem.mode,
+                                   problem.opt)
+    base, comps = problem.base, problem.comps
+    d = model.n_components
+    prior_diag = opt.prior_weight / model.variances
+    best, previous = None, np.inf
+    n_rot = 1 if mode == "upright" else 3
+    for it in range(max_iterations + 1):
+        s = np.exp(log_s)
+        y = base + np.tensordot(v, comps, axes=1)
+        q = s * y @ R.T
+        obs, mod, w, dist = match_points(q + t, x, groups, opt.trim)
+        chamfer_m = float(w @ dist)  # observed -> model only: the number callers judge by
+        if len(problem.views):
+            idx = problem.visible_idx
+            obs, mod, w = add_visible_matches(q[idx] + t, model.normals[idx] @ R.T,
+                                               problem.x_tree, problem.views, problem.spacing,
+                                               obs, mod, w, opt, idx)
+        r = q[mod] + t - x[obs]  # (m, 3)
+        # the warp's effect on normals is ignored: canonical normals, rotated
+        normal = model.normals[mod] @ R.T  # (m, 3)
+        r_plane = np.einsum("mi,mi->m", normal, r)
+        prior = prior_diag @ v**2 + opt.prior_weight * (log_s / opt.scale_std) ** 2
+        if problem.upright_start is not None:
+            roll = float(Rotation.from_matrix(R @ problem.upright_start.T).as_rotvec()
+                         @ problem.roll_axis)
+            prior += opt.roll_weight * roll**2
+        # Cauchy loss c^2 log(1 + e / c^2) of the squared residual e: strays far from the
+        # model lose their pull, points a few mm off (a hidden base edge) keep most of it
+        e = r_plane**2 + opt.point_weight * (r**2).sum(1)
+        c2 = opt.robust_scale**2
+        data = w @ (c2 * np.log1p(e / c2)) / opt.noise**2
+        cost = float(data + prior)
+        if best is None or cost < best[0]:
+            best = (cost, v.copy(), R.copy(), t.copy(), float(s), chamfer_m, it)
+        if it == max_iterations or previous - cost < opt.tolerance * cost:
+            break
+        previous = cost
+        J = jacobian(q[mod], comps[:, mod], R, s, mode, opt.fit_scale)  # (m, 3, p)
+        J_plane = np.einsum("mi,mip->mp", normal, J)  # (m, p), normal held fixed
+        wn = w / (1.0 + e / c2) / opt.noise**2  # IRLS weights of the Cauchy loss
+        H = (J_plane * wn[:, None]).T @ J_plane
+        g = (J_plane * wn[:, None]).T @ r_plane
+        if opt.point_weight > 0:
+            Jw = J * (opt.point_weight * wn)[:, None, None]
+            H += np.einsum("mip,miq->pq", Jw, J)
+            g += np.einsum("mip,mi->p", Jw, r)
+        H[:d, :d] += np.diag(prior_diag)
+        if problem.upright_start is not None:  # left increments: d(roll)/d(omega) ~ axis
+            H[d:d + 3, d:d + 3] += opt.roll_weight * np.outer(problem.roll_axis,
+                                                              problem.roll_axis)
+            g[d:d + 3] += opt.roll_weight * roll * problem.roll_axis
+        g[:d] += prior_diag * v
+        if opt.fit_scale:
+            H[-1, -1] += opt.prior_weight / opt.scale_std**2
+            g[-1] += opt.prior_weight * log_s / opt.scale_std**2
+        H += 1e-3 * np.diag(np.diag(H)) + 1e-12 * np.eye(len(H))  # Levenberg damping
+        delta = -np.linalg.solve(H, g)
+        v = v + delta[:d]
+        omega = delta[d:d + n_rot]
+        rotvec = np.array([0.0, 0.0, omega[0]]) if mode == "upright" else omega
+        R = Rotation.from_rotvec(rotvec).as_matrix() @ R
+        t = t + delta[d + n_rot:d + n_rot + 3]
+        if opt.fit_scale:
+            log_s += delta[-1]
+    return best
+
+
+def jacobian(qm: np.ndarray, comps: np.ndarray, R: np.ndarray, s: float, mode: Mode,
+              fit_scale: bool) -> np.ndarray:
+    """(m, 3, p) derivative of world points ``qm + t`` (m, 3; ``comps`` (d, m, 3) their latent
+    directions) by latent, rotation (left increment), translation and log-scale."""
+    j_lat = s * np.einsum("ij,dmj->mid", R, comps)
+    if mode == "upright":
+        j_rot = np.stack([-qm[:, 1], qm[:, 0], np.zeros(len(qm))], 1)[:, :, None]
+    else:
+        j_rot = -skew(qm)
+    blocks = [j_lat, j_rot, np.broadcast_to(np.eye(3), (len(qm), 3, 3))]
+    if fit_scale:
+        blocks.append(qm[:, :, None])
+    return np.concatenate(blocks, axis=2)
+
+
+def add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTree,
+                         views: np.ndarray, spacing: float, obs: np.ndarray, mod: np.ndarray,
+                         w: np.ndarray, opt: FitOptions, index: np.ndarray):
+    """Append (observed, model, weight) pairs for model points that a camera in ``views``
+    (k, 3) sees.
+
+    ``points``, ``normals``: (n, 3) world points and outward normals of the model points
+    ``index`` (n,). Returns the extended ``obs``, ``mod``, ``w``.
+    """
+    seen = np.unique(np.concatenate([seen_from(points, normals, view, spacing)
+                                     for view in views]))
+    if len(seen) == 0:
+        return obs, mod, w
+    d, j = x_tree.query(points[seen], k=1)
+    n_keep = max(1, int(np.ceil((1.0 - opt.visible_trim) * len(seen))))
+    kept = np.argpartition(d, n_keep - 1)[:n_keep]
+    return (np.concatenate([obs, j[kept]]), np.concatenate([mod, index[seen[kept]]]),
+            np.concatenate([w, np.full(n_keep, opt.visible_weight / n_keep)]))
+
+
+def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray,
+               spacing: float) -> np.ndarray:
+    """Indices of the points a camera at ``view`` sees: facing it and the nearest of their
+    cell in an angular z-buffer whose cells are about two model-point spacings wide."""
+    rays = points - view
+    depth = np.linalg.norm(rays, axis=1)
+    facing = np.flatnonzero(np.einsum("ni,ni->n", normals, rays) < 0)
+    if len(facing) == 0:
+        return facing
+    centre = rays[facing].mean(0) / depth[facing].mean()
+    # image-plane coordinates about the mean viewing direction, in cells
+    basis = np.linalg.svd(np.eye(3) - np.outer(centre, centre) / (centre @ centre))[0][:, :2]
+    cell = 2.0 * spacing / np.median(depth[facing])
+    uv = np.floor((rays[facing] / depth[facing, None]) @ basis / cell).astype(np.int64)
+    uv -= uv.min(axis=0)
+    key = uv[:, 0] * (uv[:, 1].max() + 1) + uv[:, 1]  # one integer per cell
+    order = np.lexsort((depth[facing], key))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    return facing[order[first]]
+
+
+def skew(p: np.ndarray) -> np.ndarray:
+    """(m, 3) -> (m, 3, 3) cross-product matrices [p]x."""
+    z = np.zeros(len(p))
+    return np.stack([np.stack([z, -p[:, 2], p[:, 1]], 1),
+                     np.stack([p[:, 2], z, -p[:, 0]], 1),
+                     np.stack([-p[:, 1], p[:, 0], z], 1)], 1)
