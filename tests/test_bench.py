@@ -208,8 +208,8 @@ def test_the_command_line_rejects_an_object_folder_without_its_category(capsys):
 
 
 def test_users_object_folders_run_end_to_end(tmp_path, world):
-    from partwarp.cli.bench import load_objects
-    from partwarp.objects.io import save_object
+    from partwarp.objects.importing import load_objects
+    from partwarp.objects.saved import save_object
 
     for name, dist, n, seed in (("train", "train", 3, 0), ("test", "wide", 1, 5)):
         for i, mug in enumerate(get_family("mug").sample_many(dist, n, seed)):

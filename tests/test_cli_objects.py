@@ -9,7 +9,7 @@ import pytest
 
 from partwarp.cli import main
 from partwarp.objects import get_family
-from partwarp.objects.io import load_object
+from partwarp.objects.saved import load_object
 
 
 def test_sample_writes_parts_and_parameters_and_refuses_to_overwrite(tmp_path, capsys):

@@ -10,7 +10,7 @@ import trimesh
 
 from partwarp.objects import FAMILIES
 from partwarp.objects.convex import convex_pieces
-from partwarp.objects.io import import_mesh, load_mesh, load_part_folder
+from partwarp.objects.importing import import_mesh, load_mesh, load_part_folder
 
 FAST_COACD = {"resolution": 200, "mcts_iterations": 8, "mcts_nodes": 6, "threshold": 0.2}
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from partwarp.objects import FAMILIES
-from partwarp.objects.io import FORMAT_VERSION, load_object, save_object
+from partwarp.objects.saved import FORMAT_VERSION, load_object, save_object
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import make_pose
 from partwarp.objects import FAMILIES, PartObject
-from partwarp.objects.io import import_mesh
+from partwarp.objects.importing import import_mesh
 from partwarp.objects.segment import (
     label_points,
     nearest_part_accuracy,

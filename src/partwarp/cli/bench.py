@@ -103,21 +103,7 @@ def _split(spec: str) -> tuple[str, str]:
 
 def _load_all(specs: list[str], up: str, scale: float) -> dict[str, list[PartObject]]:
     """Category -> objects of every ``CATEGORY=DIR`` spec."""
-    return {category: load_objects(Path(folder), category, up, scale)
+    from partwarp.objects.importing import load_objects
+
+    return {category: load_objects(folder, category, up=up, scale=scale)
             for category, folder in map(_split, specs)}
-
-
-def load_objects(folder: Path, category: str, up: str = "z",
-                 scale: float = 1.0) -> list[PartObject]:
-    """Every object in ``folder``: sub-folders of part meshes, then single mesh files."""
-    from partwarp.objects.io import MESH_SUFFIXES, import_mesh, load_part_folder
-
-    if not folder.is_dir():
-        raise ValueError(f"{folder}: not a folder of objects")
-    entries = sorted(folder.iterdir())
-    objects = [load_part_folder(p, category, up, scale) for p in entries if p.is_dir()]
-    objects += [import_mesh(p, category, up, scale) for p in entries
-                if p.is_file() and p.suffix.lower() in MESH_SUFFIXES]
-    if not objects:
-        raise ValueError(f"{folder}: no object folders or mesh files")
-    return objects

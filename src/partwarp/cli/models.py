@@ -78,7 +78,7 @@ def _train(args: argparse.Namespace) -> int:
 def _load_examples(folder: Path) -> list:
     if not folder.is_dir():
         raise ValueError(f"{folder}: not a folder of example objects")
-    from partwarp.objects.io import load_part_folder
+    from partwarp.objects.importing import load_part_folder
 
     subfolders = sorted(p for p in folder.iterdir() if p.is_dir())
     if len(subfolders) < 2:

@@ -79,7 +79,7 @@ def families_markdown() -> str:
 
 
 def _sample(args: argparse.Namespace) -> int:
-    from partwarp.objects.io import save_object
+    from partwarp.objects.saved import save_object
 
     family = get_family(args.family)
     if args.n <= 0:
@@ -99,7 +99,8 @@ def _sample(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
-    from partwarp.objects.io import import_mesh, load_part_folder, save_object
+    from partwarp.objects.importing import import_mesh, load_part_folder
+    from partwarp.objects.saved import save_object
 
     if not args.source.exists():
         raise FileNotFoundError(f"{args.source} does not exist")
@@ -117,7 +118,7 @@ def _import(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from partwarp.objects.io import load_object
+    from partwarp.objects.saved import load_object
     from partwarp.viz.objects import save_objects_html, save_objects_png
 
     suffix = args.out.suffix.lower()

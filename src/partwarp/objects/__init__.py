@@ -4,18 +4,9 @@ from partwarp.objects.base import Family, Part, PartObject, Uniform
 from partwarp.objects.bowl import BOWL, BowlParams, build_bowl
 from partwarp.objects.mug import MUG, MugParams, build_mug
 from partwarp.objects.rack import RACK, RackParams, build_rack
+from partwarp.objects.registry import FAMILIES, get_family
 from partwarp.objects.teapot import TEAPOT, TeapotParams, build_teapot
 from partwarp.objects.watering_can import WATERING_CAN, WateringCanParams, build_watering_can
-
-FAMILIES: dict[str, Family] = {f.name: f for f in (MUG, RACK, BOWL, TEAPOT, WATERING_CAN)}
-
-
-def get_family(name: str) -> Family:
-    """The procedural family called ``name``, or a ValueError listing the known ones."""
-    if name not in FAMILIES:
-        raise ValueError(f"unknown object family {name!r}; choose from {sorted(FAMILIES)}")
-    return FAMILIES[name]
-
 
 __all__ = [
     "BOWL", "FAMILIES", "MUG", "RACK", "TEAPOT", "WATERING_CAN", "BowlParams", "Family",

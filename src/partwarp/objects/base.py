@@ -119,6 +119,9 @@ class Uniform:
 Distribution = Mapping[str, Uniform]
 """Parameter name -> range; fields absent from a distribution keep their dataclass default."""
 
+MAX_DRAWS = 200
+"""Parameter records a family draws before giving up on a distribution."""
+
 
 @dataclass(frozen=True)
 class Family:
@@ -136,13 +139,17 @@ class Family:
     distributions: Mapping[str, Distribution]
     build: Callable[[Any], PartObject]
 
-    def sample_params(self, dist: str, rng: np.random.Generator) -> Any:
-        """Draw a valid parameter record from the distribution called ``dist``."""
-        return self._draw(dist, rng)[0]
-
     def sample(self, dist: str, rng: np.random.Generator) -> PartObject:
         """Draw a valid object from the distribution called ``dist``."""
-        return self._draw(dist, rng)[1]
+        self.check_dist(dist)
+        ranges = self.distributions[dist]
+        for _ in range(MAX_DRAWS):
+            params = self.params_type(**{k: r.sample(rng) for k, r in ranges.items()})
+            try:
+                return self.build(params)
+            except ValueError:
+                continue  # an impossible combination: redraw the whole record
+        raise RuntimeError(f"{self.name}/{dist}: no valid parameters in {MAX_DRAWS} draws")
 
     def sample_many(self, dist: str, n: int, seed: int | Sequence[int]) -> list[PartObject]:
         """Objects 0..n-1 of a seeded series; object i depends only on (seed, i), not on n
@@ -159,17 +166,6 @@ class Family:
                 f"unknown distribution {dist!r} for family {self.name!r}; "
                 f"choose from {sorted(self.distributions)}"
             )
-
-    def _draw(self, dist: str, rng: np.random.Generator, max_tries: int = 200):
-        self.check_dist(dist)
-        ranges = self.distributions[dist]
-        for _ in range(max_tries):
-            params = self.params_type(**{k: r.sample(rng) for k, r in ranges.items()})
-            try:
-                return params, self.build(params)
-            except ValueError:
-                continue  # an impossible combination: redraw the whole record
-        raise RuntimeError(f"{self.name}/{dist}: no valid parameters in {max_tries} draws")
 
 
 def params_record(params: Any) -> dict[str, Any]:

@@ -41,6 +41,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from partwarp.geometry import check_points
 from partwarp.objects.base import PartObject
+from partwarp.objects.repair import HOLE_PERIMETER_FRACTION, close_holes
 
 SEGMENTERS: dict[str, tuple[str, str]] = {
     "mug": ("cup", "handle"),
@@ -153,12 +154,10 @@ def segment_mesh(mesh: trimesh.Trimesh, category: str, margin: float | None = No
                  grow_margin: float | None = None) -> dict[str, trimesh.Trimesh]:
     """An upright mesh split into the category's two parts: part name -> mesh.
 
-    The cut boundaries are closed (:func:`partwarp.objects.io.close_holes`) so each part is
+    The cut boundaries are closed (:func:`partwarp.objects.repair.close_holes`) so each part is
     watertight when the input was. Raises ValueError when no protrusion stands out of the body
     (often a sign of a wrong ``up`` axis).
     """
-    from partwarp.objects.io import HOLE_PERIMETER_FRACTION, close_holes
-
     body, protrusion = part_names(category)
     mask = label_faces(mesh, category, margin, grow_margin)
     if not mask.any() or mask.all():
