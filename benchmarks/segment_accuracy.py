@@ -21,8 +21,8 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
+from partwarp.objects.evaluate import nearest_part_accuracy
 from partwarp.objects.importing import import_mesh
-from partwarp.objects.segment import nearest_part_accuracy
 
 CASES = [("mug", "train"), ("mug", "wide"), ("rack", "train"), ("rack", "wide"),
          ("rack", "narrow")]

@@ -9,13 +9,9 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import make_pose
 from partwarp.objects import FAMILIES, PartObject
+from partwarp.objects.evaluate import nearest_part_accuracy
 from partwarp.objects.importing import import_mesh
-from partwarp.objects.segment import (
-    label_points,
-    nearest_part_accuracy,
-    segment_mesh,
-    segment_points,
-)
+from partwarp.objects.segment import label_points, segment_mesh, segment_points
 
 
 def randomly_placed(family: str, dist: str, seed: int) -> PartObject:

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from partwarp.conventions import RandomLike, as_generator
 from partwarp.geometry import transform_points
 
 
@@ -139,9 +140,10 @@ class Family:
     distributions: Mapping[str, Distribution]
     build: Callable[[Any], PartObject]
 
-    def sample(self, dist: str, rng: np.random.Generator) -> PartObject:
+    def sample(self, dist: str, rng: RandomLike = None) -> PartObject:
         """Draw a valid object from the distribution called ``dist``."""
         self.check_dist(dist)
+        rng = as_generator(rng)
         ranges = self.distributions[dist]
         for _ in range(MAX_DRAWS):
             params = self.params_type(**{k: r.sample(rng) for k, r in ranges.items()})

@@ -53,6 +53,8 @@ FORMAT_NAME = "partwarp.skill"
 FORMAT_VERSION = 2  # 2: the settle flag
 BACK_OFF_M = 0.05  # pre-placement distance against the approach direction
 SELF_TRIALS = 2  # re-posed copies of each demonstration that score a relation set
+REPOSE_SHIFT_M = 0.1  # the re-posed copies move by up to this much along x and y
+SCORE_STRIDE = 4  # every 4th seen child point measures a set's placement error (for speed)
 _PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
 
 
@@ -301,7 +303,7 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
         def score(relations: RelationSet) -> float:
             return float(np.mean([placement_error(
                 _place(parts, relations, cf, pf, obs, rng)[0].transform, T,
-                np.concatenate(list(obs.values()))[::4]) for cf, pf, obs, T in fitted]))
+                np.concatenate(list(obs.values()))[::SCORE_STRIDE]) for cf, pf, obs, T in fitted]))
 
         relations, scores = select_relations(pairs, score,
                                              {p: interactions[p].contact for p in pairs})
@@ -335,8 +337,8 @@ def _reposed(demo: Demonstration, rng: np.random.Generator
              ) -> tuple[Observation, Observation, np.ndarray]:
     """The child and the parent as seen after random upright moves (each with its cameras, which
     see it as they saw it before), and the expected transform."""
-    moves = [make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)), [*rng.uniform(-0.1, 0.1, 2), 0.0])
-             for _ in range(2)]
+    moves = [make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
+                       [*rng.uniform(-REPOSE_SHIFT_M, REPOSE_SHIFT_M, 2), 0.0]) for _ in range(2)]
     child, parent = (seen.moved(move)
                      for move, seen in zip(moves, demo.observations(), strict=True))
     return child, parent, moves[1] @ demo.transform @ invert_pose(moves[0])

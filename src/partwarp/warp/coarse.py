@@ -18,15 +18,20 @@ Groups = list[tuple[np.ndarray, np.ndarray]]
 matched to its nearest model point among the group's model points."""
 
 
+UPRIGHT_STARTS = 12  # evenly spaced yaws
+ICOSAHEDRAL_STARTS = 60  # the icosahedral group covers SO(3) evenly (max gap about 37 degrees)
+
+
 def start_rotations(mode: Mode, n_starts: int | None, rng: np.random.Generator) -> np.ndarray:
-    """(S, 3, 3) start rotations: evenly spaced yaws, or a rotation group / random rotations."""
+    """(S, 3, 3) start rotations: evenly spaced yaws upright; in any pose the icosahedral group
+    (randomly turned) for the default ``ICOSAHEDRAL_STARTS``, else random rotations."""
     if mode == "upright":
-        n = n_starts or 12
+        n = n_starts or UPRIGHT_STARTS
         yaws = rng.uniform(0, 2 * np.pi / n) + np.arange(n) * 2 * np.pi / n
         return yaw_matrices(yaws)
-    n = n_starts or 60
+    n = n_starts or ICOSAHEDRAL_STARTS
     offset = Rotation.random(random_state=rng)
-    if n == 60:  # the icosahedral group covers SO(3) evenly (max gap about 37 degrees)
+    if n == ICOSAHEDRAL_STARTS:
         return (offset * Rotation.create_group("I")).as_matrix()
     return (offset * Rotation.random(n, random_state=rng)).as_matrix()
 

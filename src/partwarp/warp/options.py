@@ -11,7 +11,8 @@ import numpy as np
 class FitOptions:
     """Settings of :func:`fit_shape`; lengths in metres.
 
-    ``n_starts``: rigid starts (default 12 yaws upright, 60 rotations any pose);
+    ``n_starts``: rigid starts (default 12 yaws upright, the 60 rotations of the icosahedral
+    group in any pose; other counts draw random rotations);
     ``coarse_points``: observed points used to rank starts; ``n_refine``: starts that get
     ``prune_iterations`` Gauss-Newton steps before all but the cheapest are dropped;
     ``max_points``: observed points kept (random subset); ``noise``: residual scale of the data
