@@ -261,10 +261,11 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
                          f"{min_points} points")
     if variant == WHOLE:
         cloud = np.concatenate([observed[n] for n in model.part_names if n in observed])
-        fits = {WHOLE: fit_shape(model.whole, cloud, mode=mode, rng=rng, options=options,
-                                 viewpoints=views)}
-        return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
-    fits = {}
+        whole = fit_shape(model.whole, cloud, mode=mode, rng=rng, options=options,
+                          viewpoints=views)
+        return ObjectFit(model.category, variant, {WHOLE: whole}, missing,
+                         time.perf_counter() - start)
+    fits: dict[str, Fit] = {}
     for name in model.part_names:
         if name not in observed:
             continue

@@ -108,8 +108,8 @@ def _read_pcd(path: Path) -> np.ndarray:
             raise ValueError(f"unsupported PCD field type {exc}") from exc
         if len(raw) - offset < n * dtype.itemsize:
             raise ValueError(f"PCD binary data is truncated (expected {n} points)")
-        table = np.frombuffer(raw, dtype=dtype, count=n, offset=offset)
-        return np.stack([table[a][:, 0] for a in "xyz"], axis=1).astype(np.float64)
+        records = np.frombuffer(raw, dtype=dtype, count=n, offset=offset)
+        return np.stack([records[a][:, 0] for a in "xyz"], axis=1).astype(np.float64)
     raise ValueError(f"PCD DATA {mode!r} is not supported (use ascii or binary)")
 
 

@@ -11,11 +11,12 @@ Conventions, fixed once here and followed everywhere:
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 
-def check_points(points: np.ndarray, name: str = "points", min_points: int = 1) -> np.ndarray:
+def check_points(points: ArrayLike, name: str = "points", min_points: int = 1) -> np.ndarray:
     """Return ``points`` as an (n, 3) float64 array, or raise ValueError saying what is wrong."""
     arr = np.asarray(points, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
@@ -28,7 +29,7 @@ def check_points(points: np.ndarray, name: str = "points", min_points: int = 1) 
     return arr
 
 
-def check_pose(pose: np.ndarray, name: str = "pose") -> np.ndarray:
+def check_pose(pose: ArrayLike, name: str = "pose") -> np.ndarray:
     """Return ``pose`` as a (4, 4) float64 rigid transform, or raise ValueError with the reason."""
     T = np.asarray(pose, dtype=np.float64)
     if T.shape != (4, 4):
@@ -43,7 +44,8 @@ def check_pose(pose: np.ndarray, name: str = "pose") -> np.ndarray:
     return T
 
 
-def make_pose(rotation: np.ndarray | Rotation | None = None, translation=None) -> np.ndarray:
+def make_pose(rotation: ArrayLike | Rotation | None = None,
+              translation: ArrayLike | None = None) -> np.ndarray:
     """Build a (4, 4) pose from a rotation (3x3 matrix or scipy Rotation) and a translation."""
     T = np.eye(4)
     if rotation is not None:
@@ -70,7 +72,7 @@ def invert_pose(pose: np.ndarray) -> np.ndarray:
     return make_pose(R.T, -R.T @ t)
 
 
-def frame_from_axis(origin: np.ndarray, axis: np.ndarray) -> np.ndarray:
+def frame_from_axis(origin: ArrayLike, axis: ArrayLike) -> np.ndarray:
     """A pose whose origin is ``origin`` and whose z-axis points along ``axis``.
 
     The x-axis is chosen deterministically (as horizontal as possible), so the frame is a pure

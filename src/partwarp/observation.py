@@ -70,7 +70,7 @@ class Camera:
         if norm == 0:
             raise ValueError("camera position and target coincide")
         forward /= norm
-        right = np.cross(forward, up)
+        right = np.cross(forward, np.asarray(up, dtype=np.float64))
         if np.linalg.norm(right) < 1e-9:
             raise ValueError("camera up vector is parallel to the viewing direction")
         right /= np.linalg.norm(right)

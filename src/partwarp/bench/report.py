@@ -33,7 +33,7 @@ def report_markdown(config: BenchConfig, results: Sequence[TrialResult], command
     each skill decided, given ``decisions`` as :func:`partwarp.bench.summary.demo_table`
     takes them), per-trial CPU time, errors."""
     env = environment()
-    per_trial = {}
+    per_trial: dict[int, float] = {}
     for r in results:
         t = per_trial.setdefault(r.trial, r.timings.get("observe_s", 0.0))
         per_trial[r.trial] = t + r.timings.get("transfer_s", 0.0) + r.timings.get("check_s", 0.0)

@@ -50,7 +50,8 @@ class PartObject:
 
     def mesh(self) -> trimesh.Trimesh:
         """All parts concatenated into one mesh (not a boolean union)."""
-        return trimesh.util.concatenate([p.mesh for p in self.parts.values()])
+        return trimesh.util.concatenate(  # type: ignore[return-value]
+            [p.mesh for p in self.parts.values()])
 
     def sample_points(self, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
         """``n`` surface points spread over all parts by area, returned per part.

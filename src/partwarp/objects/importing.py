@@ -190,7 +190,8 @@ def import_mesh(path: str | Path, category: str, *, up: str = "z", scale: float 
             "load_part_folder"
         )
     mesh = load_mesh(path, up=up, scale=scale)
-    meshes = {family.part_names[0]: mesh} if single_part else segment_mesh(mesh, category)
+    meshes = ({family.part_names[0]: mesh} if family is not None and single_part
+              else segment_mesh(mesh, category))
     return _assemble(category, meshes, recenter, collision, cache_dir)
 
 

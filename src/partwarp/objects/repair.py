@@ -53,7 +53,8 @@ def close_holes(mesh: trimesh.Trimesh, max_perimeter: float) -> trimesh.Trimesh:
     the loop's edges so the filled surface keeps the mesh's orientation. Works for any loop
     length (trimesh's ``fill_holes`` only fills triangles and quads).
     """
-    vertices, faces = [mesh.vertices], [mesh.faces]
+    vertices: list[np.ndarray] = [np.asarray(mesh.vertices)]
+    faces: list[np.ndarray] = [np.asarray(mesh.faces)]
     count = len(mesh.vertices)
     for loop in boundary_loops(mesh):
         points = mesh.vertices[loop]

@@ -71,11 +71,11 @@ def _radius_profile(points: np.ndarray, center: np.ndarray, z_edges: np.ndarray)
     last = order[np.r_[np.flatnonzero(np.diff(cell[order])), len(order) - 1]]
     cell_max = np.full(N_BINS * N_SECTORS, np.nan)
     cell_max[cell[last]] = radial[last]
-    cell_max = cell_max.reshape(N_BINS, N_SECTORS)
-    seen = np.isfinite(cell_max).sum(axis=1)
+    cell_table = cell_max.reshape(N_BINS, N_SECTORS)
+    seen = np.isfinite(cell_table).sum(axis=1)
     radius = np.full(N_BINS, np.nan)
     full = seen >= 0.5 * seen.max()
-    radius[full] = np.nanmedian(cell_max[full], axis=1)
+    radius[full] = np.nanmedian(cell_table[full], axis=1)
     full_bins = np.flatnonzero(full)
     nearest = full_bins[np.abs(np.arange(N_BINS)[:, None] - full_bins).argmin(axis=1)]
     return radius[nearest]
@@ -97,8 +97,8 @@ def _bin_outlines(points: np.ndarray, z_edges: np.ndarray) -> tuple[np.ndarray, 
             chosen.append(members[ConvexHull(points[members, :2]).vertices])
         except QhullError:  # all points of the bin on a line: no outline
             continue
-    chosen = np.concatenate(chosen) if chosen else np.zeros(0, dtype=int)
-    return points[chosen], height_bin[chosen]
+    rows = np.concatenate(chosen) if chosen else np.zeros(0, dtype=int)
+    return points[rows], height_bin[rows]
 
 
 def height_bin_of(z: np.ndarray, z_edges: np.ndarray) -> np.ndarray:

@@ -120,8 +120,8 @@ def segment_mesh(mesh: trimesh.Trimesh, category: str, margin: float | None = No
     max_perimeter = HOLE_PERIMETER_FRACTION * float(np.linalg.norm(mesh.extents))
     parts = {}
     for name, faces in ((body, ~mask), (protrusion, mask)):
-        part = mesh.submesh([np.flatnonzero(faces)], append=True)
-        part = close_holes(part, max_perimeter)
+        piece: trimesh.Trimesh = mesh.submesh([np.flatnonzero(faces)], append=True)  # type: ignore[assignment]
+        part = close_holes(piece, max_perimeter)
         trimesh.repair.fix_normals(part)
         parts[name] = part
     return parts

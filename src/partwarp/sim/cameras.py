@@ -93,6 +93,7 @@ def observe(world: World, cameras: Sequence[Camera], bodies: Sequence[SimBody],
     """
     if (depth_noise_m > 0 or drop > 0) and rng is None:
         raise ValueError("depth noise and dropped points need an rng")
+    noise = rng if rng is not None else np.random.default_rng(0)  # unused without noise or drop
     gathered: list[dict[str, list[np.ndarray]]] = [{} for _ in bodies]
     ids = {b.body_id: i for i, b in enumerate(bodies)}
     for camera in cameras:
@@ -102,10 +103,10 @@ def observe(world: World, cameras: Sequence[Camera], bodies: Sequence[SimBody],
         if depth_noise_m > 0:
             rays = points - camera.position
             rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-            points = points + rays * rng.normal(0.0, depth_noise_m, (len(points), 1))
+            points = points + rays * noise.normal(0.0, depth_noise_m, (len(points), 1))
         keep = _in_workspace(points)
         if drop > 0:
-            keep &= rng.random(len(points)) >= drop
+            keep &= noise.random(len(points)) >= drop
         points, seg = points[keep], seg[keep]
         body_ids, links = seg & ((1 << _LINK_SHIFT) - 1), (seg >> _LINK_SHIFT) - 1
         for body_id, i in ids.items():

@@ -142,7 +142,7 @@ def fit_shape(
     # a random subset: the cloud is already spread over the surface by the sensor
     keep = rng.permutation(len(cloud))[: opt.max_points]
     x = cloud[keep]
-    if observed_labels is None:
+    if observed_labels is None or model_labels is None:
         groups = [(np.arange(len(x)), np.arange(model.n_points))]
     else:
         groups = label_groups([np.asarray(o)[keep] for o in observed_labels], model_labels,

@@ -207,7 +207,8 @@ def train_shape_model(
     canonical = dense[chosen]
     normals = dense_normals[chosen] if dense_normals is not None else pca_normals(canonical)
     source = coarse[ci]
-    mesh = examples[ci] if isinstance(examples[ci], trimesh.Trimesh) else None
+    example = examples[ci]
+    mesh = example if isinstance(example, trimesh.Trimesh) else None
     vertices = np.asarray(mesh.vertices, dtype=np.float64) if mesh is not None else np.zeros((0, 3))
     faces = np.asarray(mesh.faces, dtype=np.int64) if mesh is not None else np.zeros((0, 3), int)
     all_points = np.concatenate([canonical, vertices])
