@@ -48,5 +48,5 @@ def test_bad_inputs_give_exit_code_2(models_dir, tmp_path, capsys):
     assert "(n, 3)" in capsys.readouterr().err
     assert main(["models", "fit", str(tmp_path / "none.npz"), "--cloud", str(flat), "--out",
                  str(tmp_path / "f.json")]) == 2
-    assert "no such model file" in capsys.readouterr().err
+    assert "none.npz: no such file" in capsys.readouterr().err
     assert main(["models", "train", "mug", "--n", "1", "--out", str(tmp_path / "m")]) == 2

@@ -283,7 +283,7 @@ def test_skill_round_trips_and_transfers_the_same(demo, models, skills, tmp_path
 
 def test_bad_files_are_refused_with_reasons(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(DemonstrationFileError, match="unreadable"):
+    with pytest.raises(DemonstrationFileError, match=r"junk\.npz: not a readable .* damaged"):
         Demonstration.load(tmp_path / "junk.npz")
     np.savez(tmp_path / "other.npz", x=np.zeros(3))
     with pytest.raises(DemonstrationFileError, match="no readable 'meta'"):

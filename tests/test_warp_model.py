@@ -85,7 +85,8 @@ def test_bad_files_fail_with_file_and_reason(model, tmp_path):
         ShapeModel.load(corrupt)
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, x=np.zeros(3))
-    with pytest.raises(ModelFileError, match="foreign.npz.*not a partwarp shape model"):
+    with pytest.raises(ModelFileError,
+                       match=r"foreign\.npz: not a partwarp\.shape_model file \(no readable"):
         ShapeModel.load(foreign)
     newer = tmp_path / "newer.npz"
     model.save(newer)
@@ -96,7 +97,7 @@ def test_bad_files_fail_with_file_and_reason(model, tmp_path):
     np.savez(newer, metadata=np.array(json.dumps(meta)), **arrays)
     with pytest.raises(ModelFileError, match="newer.npz.*newer than"):
         ShapeModel.load(newer)
-    with pytest.raises(ModelFileError, match="no such model file"):
+    with pytest.raises(ModelFileError, match=r"missing\.npz: no such file"):
         ShapeModel.load(tmp_path / "missing.npz")
 
 

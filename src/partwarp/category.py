@@ -29,7 +29,7 @@ import numpy as np
 import trimesh
 from tqdm import tqdm
 
-from partwarp.fileformat import check_header
+from partwarp.fileformat import load_arrays, parse_header, write_arrays
 from partwarp.geometry import nearest_distances
 from partwarp.objects.base import PartObject
 from partwarp.relations import (
@@ -88,7 +88,7 @@ class CategoryModel:
             self.parts[name].save(folder / f"{name}.npz")
         self.whole.save(folder / f"{WHOLE}.npz")
         arrays = {f"{p}/{k}": v for p, keyed in self.labels.items() for k, v in keyed.items()}
-        np.savez_compressed(folder / "labels.npz", **arrays, **{f"{WHOLE}/part": self.whole_parts})
+        write_arrays(folder / "labels.npz", {**arrays, f"{WHOLE}/part": self.whole_parts})
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "category": self.category,
                 "parts": list(self.part_names), "adjacency": [list(p) for p in self.adjacency],
                 "label_rule": dataclasses.asdict(self.rule), "thresholds": self.thresholds,
@@ -103,18 +103,11 @@ class CategoryModel:
         meta_path = folder / "category.json"
         if not meta_path.is_file():
             raise ModelFileError(f"{folder}: not a category model folder (no category.json)")
-        try:
-            meta = json.loads(meta_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ModelFileError(f"{meta_path}: not valid JSON ({exc})") from exc
-        check_header(meta, FORMAT_NAME, FORMAT_VERSION, meta_path, ModelFileError)
+        meta = parse_header(meta_path.read_text(), FORMAT_NAME, FORMAT_VERSION, where=meta_path,
+                            error=ModelFileError)
         names = tuple(meta["parts"])
         parts = {n: ShapeModel.load(folder / f"{n}.npz") for n in names}
-        try:
-            with np.load(folder / "labels.npz", allow_pickle=False) as data:
-                stored = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as exc:
-            raise ModelFileError(f"{folder / 'labels.npz'}: unreadable ({exc})") from exc
+        stored = load_arrays(folder / "labels.npz", what="category labels", error=ModelFileError)
         labels: dict[str, dict[str, np.ndarray]] = {n: {} for n in names}
         for key, value in stored.items():
             part, label = key.split("/", 1)

@@ -112,13 +112,12 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _load_demo(args: argparse.Namespace):
+    from partwarp.fileformat import npz_names
     from partwarp.skill import Demonstration, load_rndf
 
     if not args.demo.is_file():
         raise FileNotFoundError(f"{args.demo} does not exist")
-    with np.load(args.demo, allow_pickle=False) as data:
-        rndf = "multi_obj_start_pcd" in data.files
-    if not rndf:
+    if "multi_obj_start_pcd" not in npz_names(args.demo):
         return Demonstration.load(args.demo)
     if not (args.child_category and args.parent_category):
         raise ValueError(f"{args.demo} is an R-NDF demonstration: give --child-category and "
@@ -160,14 +159,15 @@ def _with_info(skill, info: dict):
 
 def _read_clouds(items: list[str], side: str) -> dict[str, np.ndarray]:
     from partwarp.clouds import load_cloud
+    from partwarp.fileformat import load_arrays
     from partwarp.geometry import check_points
 
     if len(items) == 1 and items[0].endswith(".npz") and "=" not in items[0]:
         path = Path(items[0])
         if not path.is_file():
             raise FileNotFoundError(f"{path} does not exist")
-        with np.load(path, allow_pickle=False) as data:
-            return {k: check_points(data[k], f"{side} part {k!r} in {path}") for k in data.files}
+        return {k: check_points(cloud, f"{side} part {k!r} in {path}")
+                for k, cloud in load_arrays(path, what="cloud").items()}
     clouds = {}
     for item in items:
         part, sep, file = item.partition("=")
@@ -178,13 +178,13 @@ def _read_clouds(items: list[str], side: str) -> dict[str, np.ndarray]:
 
 
 def _transfer(args: argparse.Namespace) -> int:
+    from partwarp.fileformat import read_npz
     from partwarp.skill import Observation, Skill, transfer
-    from partwarp.skill.demonstration import read_npz_with_meta
     from partwarp.skill.transfer import FORMAT_NAME, FORMAT_VERSION, SkillFileError
 
     _refuse_existing(args.out, args.force)
     views = tuple(_camera(text) for text in args.camera)
-    meta, _ = read_npz_with_meta(args.skill, FORMAT_NAME, FORMAT_VERSION, SkillFileError)
+    meta, _ = read_npz(args.skill, FORMAT_NAME, FORMAT_VERSION, error=SkillFileError)
     folder = args.models or Path(meta.get("info", {}).get("models", ""))
     if not str(folder):
         raise ValueError(f"{args.skill} does not say where its models are: pass --models")

@@ -13,7 +13,6 @@ import json
 import os
 import tempfile
 import warnings
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ import numpy as np
 import trimesh
 
 from partwarp.cache import cache_root
+from partwarp.fileformat import load_arrays, write_arrays
 
 CACHE_VERSION = 1  # bump when the stored content changes meaning
 
@@ -102,12 +102,12 @@ def _read_cache(file: Path) -> tuple[list[np.ndarray], list[np.ndarray]] | None:
     if not file.is_file():
         return None
     try:
-        with np.load(file, allow_pickle=False) as data:
-            vertices, faces = data["vertices"], data["faces"]
-            v_split = np.cumsum(data["vertex_counts"])[:-1]
-            f_split = np.cumsum(data["face_counts"])[:-1]
+        data = load_arrays(file, what="convex-piece cache")
+        vertices, faces = data["vertices"], data["faces"]
+        v_split = np.cumsum(data["vertex_counts"])[:-1]
+        f_split = np.cumsum(data["face_counts"])[:-1]
         return np.split(vertices, v_split), np.split(faces, f_split)
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+    except (KeyError, ValueError) as exc:  # ValueError includes FormatError: damaged file
         warnings.warn(f"{file}: unreadable convex-piece cache, recomputing ({exc})",
                       stacklevel=3)
         return None
@@ -120,8 +120,9 @@ def _write_cache(file: Path, stored: tuple[list[np.ndarray], list[np.ndarray]]) 
     file.parent.mkdir(parents=True, exist_ok=True)
     # write then rename, so parallel workers never read a half-written file
     fd, tmp = tempfile.mkstemp(dir=file.parent, suffix=".tmp.npz")
-    with os.fdopen(fd, "wb") as handle:
-        np.savez(handle, vertices=np.vstack(vertices), faces=np.vstack(faces),
-                 vertex_counts=np.array([len(v) for v in vertices], dtype=np.int64),
-                 face_counts=np.array([len(f) for f in faces], dtype=np.int64))
+    os.close(fd)
+    write_arrays(tmp, {"vertices": np.vstack(vertices), "faces": np.vstack(faces),
+                       "vertex_counts": np.array([len(v) for v in vertices], dtype=np.int64),
+                       "face_counts": np.array([len(f) for f in faces], dtype=np.int64)},
+                 compress=False)
     os.replace(tmp, file)

@@ -10,7 +10,6 @@ and ``meta``: a JSON string ``{"format", "version", "child_category", "parent_ca
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from partwarp.fileformat import check_header
+from partwarp.fileformat import FormatError, read_npz, write_npz
 from partwarp.geometry import check_points, check_pose, invert_pose, make_pose, rotation_angle
 
 FORMAT_NAME = "partwarp.demonstration"
@@ -28,7 +27,7 @@ MIN_MOTION_M = 1e-4  # a "demonstration" that moves A less than this (m, or rad)
 DOWN = (0.0, 0.0, -1.0)
 
 
-class DemonstrationFileError(ValueError):
+class DemonstrationFileError(FormatError):
     """A demonstration file that cannot be read: corrupt, foreign, or from a newer version."""
 
 
@@ -84,21 +83,19 @@ class Demonstration:
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION,
                 "child_category": self.child_category, "parent_category": self.parent_category,
                 "approach": [float(v) for v in self.approach], "info": dict(self.info)}
-        arrays = {**{f"child/{n}": np.asarray(c, np.float64) for n, c in self.child.items()},
+        arrays = {"transform": np.asarray(self.transform, np.float64),
+                  **{f"child/{n}": np.asarray(c, np.float64) for n, c in self.child.items()},
                   **{f"parent/{n}": np.asarray(c, np.float64) for n, c in self.parent.items()}}
         if self.viewpoints:
             arrays["viewpoints"] = np.asarray(self.viewpoints, np.float64)
         path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("wb") as f:  # a file object: np.savez would append ".npz" to the name
-            np.savez_compressed(f, transform=np.asarray(self.transform, np.float64),
-                                meta=np.array(json.dumps(meta)), **arrays)
+        write_npz(path, meta, arrays)
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> Demonstration:
         """Read a file written by :meth:`save`; DemonstrationFileError says what is wrong."""
-        meta, arrays = read_npz_with_meta(path, FORMAT_NAME, FORMAT_VERSION,
-                                          DemonstrationFileError)
+        meta, arrays = read_npz(path, FORMAT_NAME, FORMAT_VERSION, error=DemonstrationFileError)
         clouds: dict[str, dict[str, np.ndarray]] = {"child": {}, "parent": {}}
         for key, value in arrays.items():
             side, _, part = key.partition("/")
@@ -110,21 +107,6 @@ class Demonstration:
                        meta.get("info", {}), tuple(map(tuple, arrays.get("viewpoints", []))))
         except (KeyError, ValueError) as exc:
             raise DemonstrationFileError(f"{path}: not a valid demonstration ({exc})") from exc
-
-
-def read_npz_with_meta(path: str | Path, format_name: str, version: int,
-                       error: type[ValueError]) -> tuple[dict, dict[str, np.ndarray]]:
-    """The JSON ``meta`` and the other arrays of a partwarp ``.npz``, checked for format/version."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise error(f"{path}: unreadable ({exc})") from exc
-    try:
-        meta = json.loads(str(arrays.pop("meta")))
-    except (KeyError, json.JSONDecodeError) as exc:
-        raise error(f"{path}: no readable 'meta' entry; not a {format_name} file") from exc
-    return check_header(meta, format_name, version, path, error), arrays
 
 
 def pose_from_position_quaternion(pose: np.ndarray) -> np.ndarray:

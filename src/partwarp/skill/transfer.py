@@ -16,7 +16,6 @@ scores, approach, settle, model sizes, info). The category models are not stored
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -26,8 +25,9 @@ from typing import Any, Literal
 import numpy as np
 
 from partwarp.category import WHOLE, CategoryModel, ObjectFit, Variant, fit_object
+from partwarp.fileformat import FormatError, read_npz, write_npz
 from partwarp.geometry import invert_pose, kabsch, make_pose, transform_points, yaw_matrix
-from partwarp.skill.demonstration import Demonstration, read_npz_with_meta
+from partwarp.skill.demonstration import Demonstration
 from partwarp.skill.interaction import (
     DELTA_M,
     K_ANCHORS,
@@ -55,7 +55,7 @@ _PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
 Mode = Literal["upright", "any"]
 
 
-class SkillFileError(ValueError):
+class SkillFileError(FormatError):
     """A skill file that cannot be read or does not match the given category models."""
 
 
@@ -142,15 +142,14 @@ class Skill:
                 "model_points": _model_points(self.child_model, self.parent_model, self.method),
                 "info": dict(self.info)}
         path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("wb") as f:
-            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+        write_npz(path, meta, arrays)
         return path
 
     @classmethod
     def load(cls, path: str | Path, child_model: CategoryModel,
              parent_model: CategoryModel) -> Skill:
         """Read a skill file for the category models it was learned with."""
-        meta, arrays = read_npz_with_meta(path, FORMAT_NAME, FORMAT_VERSION, SkillFileError)
+        meta, arrays = read_npz(path, FORMAT_NAME, FORMAT_VERSION, error=SkillFileError)
         method = get_method(meta["method"])
         if (meta["child_category"], meta["parent_category"]) != (child_model.category,
                                                                  parent_model.category):

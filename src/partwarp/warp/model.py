@@ -14,9 +14,7 @@ displacements like any other and PCA models them (see docs/shape_models.md).
 
 from __future__ import annotations
 
-import json
 import warnings
-import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +24,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from partwarp.fileformat import check_header
+from partwarp.fileformat import FormatError, read_npz, write_npz
 from partwarp.geometry import chamfer, check_points, farthest_point_sampling
 from partwarp.warp.registration import register_nonrigid
 
@@ -36,7 +34,7 @@ _ARRAYS = ("points", "normals", "vertices", "faces", "mean", "components", "vari
            "train_latents")
 
 
-class ModelFileError(ValueError):
+class ModelFileError(FormatError):
     """A shape-model file that cannot be read: corrupt, foreign, or from a newer version."""
 
 
@@ -107,27 +105,13 @@ class ShapeModel:
         """Write the model as one .npz (arrays + a JSON metadata string, no pickle)."""
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, **self.metadata}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        with open(path, "wb") as f:
-            np.savez_compressed(f, metadata=np.array(json.dumps(meta)), **arrays)
+        write_npz(path, meta, arrays, header_key="metadata")
 
     @classmethod
     def load(cls, path: str | Path) -> ShapeModel:
         """Read a model written by :meth:`save`; raise ModelFileError naming file and problem."""
-        path = Path(path)
-        if not path.is_file():
-            raise ModelFileError(f"{path}: no such model file")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                contents = {k: data[k] for k in data.files}
-        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-            raise ModelFileError(f"{path}: not a readable .npz shape-model file ({exc})") from exc
-        if "metadata" not in contents:
-            raise ModelFileError(f"{path}: not a partwarp shape model (no metadata entry)")
-        try:
-            meta = json.loads(str(contents.pop("metadata")))
-        except json.JSONDecodeError as exc:
-            raise ModelFileError(f"{path}: metadata is not valid JSON ({exc})") from exc
-        check_header(meta, FORMAT_NAME, FORMAT_VERSION, path, ModelFileError)
+        meta, contents = read_npz(path, FORMAT_NAME, FORMAT_VERSION, header_key="metadata",
+                                  error=ModelFileError)
         del meta["version"]
         missing = [k for k in _ARRAYS if k not in contents]
         if missing:
