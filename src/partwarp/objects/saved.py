@@ -18,14 +18,14 @@ from __future__ import annotations
 import io
 import json
 import re
-import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import trimesh
 
-from partwarp.fileformat import check_header
+from partwarp.fileformat import FormatError, load_arrays, parse_header, write_arrays
 from partwarp.geometry import check_pose
 from partwarp.objects.base import Part, PartObject
 
@@ -34,6 +34,10 @@ FORMAT_VERSION = 1
 
 _PART_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 
+
+
+class ObjectFileError(FormatError):
+    """A saved object directory that cannot be read: missing files, damaged, foreign, newer."""
 
 def save_object(obj: PartObject, out_dir: str | Path, *, overwrite: bool = False) -> Path:
     """Write ``obj`` to the directory ``out_dir`` in the format of this module; returns it.
@@ -77,92 +81,82 @@ def save_object(obj: PartObject, out_dir: str | Path, *, overwrite: bool = False
         arrays[f"{name}/faces"] = _stack([p.faces for p in pieces], (0, 3), np.int64)
         arrays[f"{name}/vertex_counts"] = np.array([len(p.vertices) for p in pieces], np.int64)
         arrays[f"{name}/face_counts"] = np.array([len(p.faces) for p in pieces], np.int64)
-    np.savez(out / "collision.npz", **arrays)
+    write_arrays(out / "collision.npz", arrays, compress=False)
     (out / "object.json").write_text(text)  # last: a directory with it is complete
     return out
 
 
 def load_object(path: str | Path) -> PartObject:
-    """Read an object written by :func:`save_object`; ValueError naming the file on problems."""
+    """Read an object written by :func:`save_object`; ObjectFileError names the file and fault."""
     folder = Path(path)
     header_file = folder / "object.json"
     header = _read_header(header_file)
     parts = {}
-    with _open_npz(folder / "collision.npz") as arrays:
-        for name in header["parts"]:
-            mesh = _read_obj(folder / f"{name}.obj")
-            parts[name] = Part(name, mesh, _read_pieces(arrays, name, folder / "collision.npz"))
+    arrays = load_arrays(folder / "collision.npz", what="npz", error=ObjectFileError)
+    for name in header["parts"]:
+        mesh = _read_obj(folder / f"{name}.obj")
+        parts[name] = Part(name, mesh, _read_pieces(arrays, name, folder / "collision.npz"))
     try:
         frames = {k: check_pose(np.array(v, dtype=np.float64), name=f"frame {k!r}")
                   for k, v in header["frames"].items()}
         sizes = {k: float(v) for k, v in header["sizes"].items()}
     except (TypeError, ValueError, AttributeError) as exc:
-        raise ValueError(f"{header_file}: bad frames or sizes ({exc})") from exc
+        raise ObjectFileError(f"{header_file}: bad frames or sizes ({exc})") from exc
     return PartObject(header["category"], parts, header["params"], frames, sizes)
 
 
 def _read_header(file: Path) -> dict[str, Any]:
     if not file.is_file():
-        raise ValueError(f"{file}: missing; not a saved partwarp object directory")
+        raise ObjectFileError(f"{file}: missing; not a saved partwarp object directory")
     try:
-        header = json.loads(file.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{file}: not valid JSON ({exc})") from exc
-    check_header(header, FORMAT_NAME, FORMAT_VERSION, file)
+        text = file.read_text()
+    except UnicodeDecodeError as exc:
+        raise ObjectFileError(f"{file}: not valid JSON ({exc})") from exc
+    header = parse_header(text, FORMAT_NAME, FORMAT_VERSION, where=file, error=ObjectFileError)
     expected = {"category": str, "parts": list, "params": dict, "frames": dict, "sizes": dict}
     for key, kind in expected.items():
         if not isinstance(header.get(key), kind):
-            raise ValueError(f"{file}: field {key!r} missing or not a {kind.__name__}")
+            raise ObjectFileError(f"{file}: field {key!r} missing or not a {kind.__name__}")
     bad = [p for p in header["parts"] if not isinstance(p, str) or not _PART_NAME.fullmatch(p)]
     if bad or not header["parts"]:
-        raise ValueError(f"{file}: part list {header['parts']!r} is empty or has bad names")
+        raise ObjectFileError(f"{file}: part list {header['parts']!r} is empty or has bad names")
     return header
 
 
-def _open_npz(file: Path):
-    if not file.is_file():
-        raise ValueError(f"{file}: missing")
-    try:
-        return np.load(file, allow_pickle=False)
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{file}: not a readable npz archive ({exc})") from exc
-
-
-def _read_pieces(arrays, name: str, file: Path) -> tuple[trimesh.Trimesh, ...]:
+def _read_pieces(arrays: Mapping[str, np.ndarray], name: str,
+                 file: Path) -> tuple[trimesh.Trimesh, ...]:
     try:
         vertices = arrays[f"{name}/vertices"]
         faces = arrays[f"{name}/faces"]
         vertex_counts = arrays[f"{name}/vertex_counts"]
         face_counts = arrays[f"{name}/face_counts"]
     except KeyError as exc:
-        raise ValueError(f"{file}: no collision pieces for part {name!r} ({exc})") from exc
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{file}: corrupt data for part {name!r} ({exc})") from exc
+        raise ObjectFileError(f"{file}: no collision pieces for part {name!r} ({exc})") from exc
     if (vertices.ndim != 2 or vertices.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3
             or vertex_counts.sum() != len(vertices) or face_counts.sum() != len(faces)
             or len(vertex_counts) != len(face_counts)):
-        raise ValueError(f"{file}: inconsistent collision arrays for part {name!r}")
+        raise ObjectFileError(f"{file}: inconsistent collision arrays for part {name!r}")
     pieces = []
     for v, f in zip(np.split(vertices, np.cumsum(vertex_counts)[:-1]),
                     np.split(faces, np.cumsum(face_counts)[:-1]), strict=True):
         if len(v) == 0:  # np.split of a part without pieces
             continue
         if f.min() < 0 or f.max() >= len(v):
-            raise ValueError(f"{file}: piece of part {name!r} has face indices out of range")
+            raise ObjectFileError(f"{file}: piece of part {name!r} has face indices out of range")
         pieces.append(trimesh.Trimesh(v, f, process=False))
     return tuple(pieces)
 
 
 def _read_obj(file: Path) -> trimesh.Trimesh:
     if not file.is_file():
-        raise ValueError(f"{file}: missing part mesh")
+        raise ObjectFileError(f"{file}: missing part mesh")
     try:
         mesh = trimesh.load(file, file_type="obj", force="mesh", process=False,
                             maintain_order=True)
     except Exception as exc:  # trimesh raises many types for malformed files
-        raise ValueError(f"{file}: not a readable OBJ mesh ({exc})") from exc
+        raise ObjectFileError(f"{file}: not a readable OBJ mesh ({exc})") from exc
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ValueError(f"{file}: not a mesh with faces")
+        raise ObjectFileError(f"{file}: not a mesh with faces")
     return mesh
 
 

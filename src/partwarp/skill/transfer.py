@@ -16,7 +16,6 @@ scores, approach, settle, model sizes, info). The category models are not stored
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -27,9 +26,10 @@ import numpy as np
 
 from partwarp.category import WHOLE, CategoryModel, ObjectFit, Variant, fit_object
 from partwarp.conventions import Mode, RandomLike, as_generator
+from partwarp.fileformat import FormatError, read_npz, write_npz
 from partwarp.geometry import invert_pose, kabsch, make_pose, transform_points, yaw_matrix
 from partwarp.observation import Observation, as_observation
-from partwarp.skill.demonstration import Demonstration, read_npz_with_meta
+from partwarp.skill.demonstration import Demonstration
 from partwarp.skill.interaction import (
     DELTA_M,
     K_ANCHORS,
@@ -58,7 +58,7 @@ SCORE_STRIDE = 4  # every 4th seen child point measures a set's placement error 
 _PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
 
 
-class SkillFileError(ValueError):
+class SkillFileError(FormatError):
     """A skill file that cannot be read or does not match the given category models."""
 
 
@@ -145,15 +145,14 @@ class Skill:
                 "model_points": _model_points(self.child_model, self.parent_model, self.method),
                 "info": dict(self.info)}
         path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("wb") as f:
-            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+        write_npz(path, meta, arrays)
         return path
 
     @classmethod
     def load(cls, path: str | Path, child_model: CategoryModel,
              parent_model: CategoryModel) -> Skill:
         """Read a skill file for the category models it was learned with."""
-        meta, arrays = read_npz_with_meta(path, FORMAT_NAME, FORMAT_VERSION, SkillFileError)
+        meta, arrays = read_npz(path, FORMAT_NAME, FORMAT_VERSION, error=SkillFileError)
         method = get_method(meta["method"])
         if (meta["child_category"], meta["parent_category"]) != (child_model.category,
                                                                  parent_model.category):
@@ -167,8 +166,9 @@ class Skill:
         for key in arrays:
             _, c, p, field = key.split("/")
             if field == "anchors":
-                interactions[(c, p)] = InteractionPoints(
-                    c, p, *(arrays[f"pair/{c}/{p}/{f}"] for f in _PAIR_ARRAYS))
+                parent_indices, anchors, offsets = (arrays[f"pair/{c}/{p}/{f}"]
+                                                    for f in _PAIR_ARRAYS)
+                interactions[(c, p)] = InteractionPoints(c, p, parent_indices, anchors, offsets)
         return cls(method, child_model, parent_model, interactions, _pairs(meta["relations"]),
                    _pairs(meta["skipped"]), {_pairs(s): v for s, v in meta["scores"]},
                    np.asarray(meta["approach"]), meta["settle"], meta["mode"], meta["delta"],
@@ -305,8 +305,9 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
                 _place(parts, relations, cf, pf, obs, rng)[0].transform, T,
                 np.concatenate(list(obs.values()))[::SCORE_STRIDE]) for cf, pf, obs, T in fitted]))
 
-        relations, scores = select_relations(pairs, score,
-                                             {p: interactions[p].contact for p in pairs})
+        contacts = {p: contact for p in pairs
+                    if (contact := interactions[p].contact) is not None}
+        relations, scores = select_relations(pairs, score, contacts)
     else:
         relations, scores = pairs, {}
     anchor_pose = parent_fit.fits[relations[0][1]].pose
