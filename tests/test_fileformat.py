@@ -156,9 +156,9 @@ def test_a_round_trip_keeps_arrays_and_meta_exactly(tmp_path):
 def test_demonstration_and_model_round_trips_are_exact(tmp_path):
     demo = _demonstration()
     back = Demonstration.load(demo.save(tmp_path / "demo.npz"))
-    assert (back.child_category, back.parent_category, back.approach, back.info,
-            back.viewpoints) == (demo.child_category, demo.parent_category, demo.approach,
-                                 demo.info, demo.viewpoints)
+    assert (back.child_category, back.parent_category, back.approach, back.info) == (
+        demo.child_category, demo.parent_category, demo.approach, demo.info)
+    np.testing.assert_array_equal(back.viewpoints, demo.viewpoints)
     for side in ("child", "parent"):
         assert list(getattr(back, side)) == list(getattr(demo, side))
         for name, cloud in getattr(demo, side).items():
@@ -184,4 +184,4 @@ def test_files_written_before_the_shared_writer_still_load(tmp_path):
                             **{f"parent/{n}": c for n, c in demo.parent.items()})
     back = Demonstration.load(path)
     np.testing.assert_array_equal(back.child["cup"], demo.child["cup"])
-    assert back.viewpoints == ()
+    assert back.viewpoints.shape == (0, 3)
