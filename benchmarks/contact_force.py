@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from partwarp.bench import check_placement, get_task, oracle_placement, sample_scene
+from partwarp.bench import check_placement, oracle_placement
 from partwarp.bench.success import MAX_NORMAL_FORCE_N, MAX_PENETRATION_M
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.sim.world import World
+from partwarp.tasks import get_task, sample_scene
 
 sys.path.insert(0, str(Path(__file__).parent))
 from common import header, write_lines  # noqa: E402

@@ -41,8 +41,9 @@ from partwarp.geometry import (
 )
 from partwarp.objects import get_family
 from partwarp.observe import observe_objects
-from partwarp.skill import Observation, hang_mug, learn_skill, transfer
+from partwarp.skill import Observation, learn_skill, transfer
 from partwarp.skill.placement import relative_pose_error
+from partwarp.tasks import get_task
 
 METHODS = ("psw", "iw")
 DEMOS = ("complete clouds", "seen by the cameras")
@@ -83,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     models = (train_category(mugs, rng, progress=True), train_category(racks, rng, progress=True))
     demo_mug, demo_rack = mugs[0], racks[0]
     mug_start, rack_pose = random_pose(rng, (-0.3, -0.2)), random_pose(rng, (0.075, 0.2))
-    complete = hang_mug(demo_mug, demo_rack, mug_start, rack_pose, rng)
+    complete = get_task("mug-on-rack").demonstrate(demo_mug, demo_rack, mug_start, rack_pose, rng)
     child_seen, parent_seen = four_views(demo_mug.transformed(mug_start),
                                          demo_rack.transformed(rack_pose), rng)
     demos = {DEMOS[0]: complete,

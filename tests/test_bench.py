@@ -12,13 +12,11 @@ import pytest
 from partwarp.bench import (
     BenchConfig,
     check_placement,
-    get_task,
     oracle_placement,
     prepare,
     read_results,
     run_benchmark,
     run_trial,
-    sample_scene,
     summarize,
 )
 from partwarp.bench.success import FAILURES
@@ -26,6 +24,7 @@ from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.sim.cameras import rndf_cameras
 from partwarp.sim.world import World
+from partwarp.tasks import get_task, sample_scene
 
 pytest.importorskip("pybullet")
 SMALL_MODELS = {"n_points": 1000, "cpd_points": 200}  # test-size models: fast to train

@@ -12,6 +12,7 @@ from partwarp.cli import main
 from partwarp.clouds import save_cloud
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
+from partwarp.sim.world import TABLE_Z
 from partwarp.skill import Demonstration
 
 
@@ -62,8 +63,8 @@ def test_a_demonstration_seen_by_cameras_keeps_their_positions(workspace, tmp_pa
     assert len(seen.viewpoints) == 4 and complete.viewpoints == ()
     assert np.allclose(seen.transform, complete.transform)  # the same scene and placement
 
-    def on_table(demo):  # share of the mug's points on its underside (the mug stands at z = 0)
-        return np.mean(np.concatenate(list(demo.child.values()))[:, 2] < 0.001)
+    def on_table(demo):  # share of the mug's points on its underside (it stands on the table)
+        return np.mean(np.concatenate(list(demo.child.values()))[:, 2] < TABLE_Z + 0.001)
 
     assert on_table(seen) < 0.01 < on_table(complete)
 

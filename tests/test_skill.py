@@ -23,8 +23,6 @@ from partwarp.skill import (
     DemonstrationFileError,
     Skill,
     SkillFileError,
-    bowl_on_mug,
-    hang_mug,
     learn_skill,
     load_rndf,
     transfer,
@@ -39,6 +37,10 @@ from partwarp.skill.placement import (
     settle,
 )
 from partwarp.skill.selection import select_relations
+from partwarp.tasks import get_task
+
+hang_mug = get_task("mug-on-rack").demonstrate
+bowl_on_mug = get_task("bowl-on-mug").demonstrate
 
 
 def _pose(yaw: float, x: float, y: float) -> np.ndarray:

@@ -29,8 +29,8 @@ from partwarp.bench import (
     run_trial_details,
     summarize,
 )
-from partwarp.bench.tasks import get_task
 from partwarp.cache import ModelCache
+from partwarp.tasks import get_task
 from partwarp.viz.report import REPORT_MARKER
 
 REPORT, OVERVIEW = "report.html", "overview.png"

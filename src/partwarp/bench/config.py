@@ -8,9 +8,9 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from partwarp.bench.tasks import PoseMode, get_task
 from partwarp.sim.cameras import DEFAULT_RESOLUTION
 from partwarp.skill import METHODS
+from partwarp.tasks import PoseMode, get_task
 
 ORACLE = "oracle"
 
@@ -80,7 +80,7 @@ class TrialResult:
     ``"error"`` with the exception in ``error``; ``timings`` in seconds (``transfer_s`` is the
     method's whole transfer); ``child`` / ``parent``: the test objects' parameters; ``demo``:
     the demonstration whose skill placed it; ``offset_m``: how far the placement is from the
-    task's ideal (:attr:`partwarp.bench.tasks.Task.offset`; None without task frames)."""
+    task's ideal (:attr:`partwarp.tasks.Task.offset`; None without task frames)."""
 
     trial: int
     method: str

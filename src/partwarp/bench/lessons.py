@@ -24,15 +24,15 @@ from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from partwarp.bench.config import BenchConfig, stream_key
-from partwarp.bench.expert import expert_demonstration
 from partwarp.bench.observe import observe_scene
+from partwarp.bench.oracle import expert_demonstration
 from partwarp.bench.success import check_placement
-from partwarp.bench.tasks import Scene, Task, get_task, sample_scene
 from partwarp.category import CategoryModel, train_category
 from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import World
 from partwarp.skill import Demonstration, Skill, learn_skill
+from partwarp.tasks import Scene, Task, get_task, sample_scene
 
 LESSON_STREAM = stream_key("lesson")
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from partwarp.bench.config import BenchConfig
-from partwarp.bench.tasks import Scene
 from partwarp.sim.cameras import observe, rndf_cameras
 from partwarp.sim.world import World
+from partwarp.tasks import Scene
 
 
 def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.random.Generator

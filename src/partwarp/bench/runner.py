@@ -7,7 +7,7 @@ same clouds to every method, each with the skill of the trial's demonstration
 ``[seed, i, stream_key(method)]``), so a trial depends only on the seed, its index and its
 demonstration; it keeps everything the trial made (scene, clouds, transfers, outcomes),
 :func:`run_trial` only the :class:`TrialResult` per row. The oracle row is the expert's
-placement on the test objects (:func:`partwarp.bench.expert.oracle_placement`).
+placement on the test objects (:func:`partwarp.bench.oracle.oracle_placement`).
 
 Results file (JSON lines): a first line ``{"config": {...}}``, then one :class:`TrialResult`
 per (trial, method) as trials finish, in any order. :func:`run_benchmark` skips the
@@ -30,15 +30,15 @@ from typing import IO, Any
 import numpy as np
 
 from partwarp.bench.config import ORACLE, BenchConfig, TrialResult, stream_key
-from partwarp.bench.expert import oracle_placement
 from partwarp.bench.lessons import Bench
 from partwarp.bench.observe import observe_scene
+from partwarp.bench.oracle import oracle_placement
 from partwarp.bench.success import Outcome, check_placement
-from partwarp.bench.tasks import Scene, sample_scene
 from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import World
 from partwarp.skill import Observation, Transfer, transfer
+from partwarp.tasks import Scene, sample_scene
 
 
 def _draw(bench: Bench, category: str, rng: np.random.Generator) -> PartObject:

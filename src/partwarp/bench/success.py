@@ -26,10 +26,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from partwarp.bench.tasks import Scene, Task
 from partwarp.geometry import make_pose
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import World
+from partwarp.tasks import Scene, Task
 
 MAX_PENETRATION_M = 0.002
 MAX_NORMAL_FORCE_N = 50.0

@@ -11,8 +11,8 @@ from partwarp.objects.base import PartObject
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
-    from partwarp.bench.tasks import TASKS
     from partwarp.sim.cameras import DEFAULT_RESOLUTION
+    from partwarp.tasks import TASKS
 
     parser = groups.add_parser("bench", help="simulated benchmark: methods on identical trials")
     parser.add_argument("--task", choices=sorted(TASKS), required=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
-    from partwarp.bench.tasks import TASKS
+    from partwarp.tasks import TASKS
 
     parser = groups.add_parser(
         "demo", help="train (or load cached) models, demonstrate once, transfer with PSW and IW "

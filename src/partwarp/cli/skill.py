@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-TASKS = {"mug-on-rack": ("mug", "rack"), "bowl-on-mug": ("bowl", "mug")}
-
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
+    from partwarp.tasks import TASKS
+
     parser = groups.add_parser("skill", help="one-shot skills: demonstrate, learn, transfer")
     sub = parser.add_subparsers(dest="command", required=True, metavar="ACTION")
 
@@ -83,26 +83,20 @@ def _refuse_existing(path: Path, force: bool) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from partwarp.geometry import make_pose, yaw_matrix
     from partwarp.objects import get_family
-    from partwarp.skill import bowl_on_mug, hang_mug
+    from partwarp.tasks import get_task, sample_scene
 
     _refuse_existing(args.out, args.force)
-    child_category, parent_category = TASKS[args.task]
+    task = get_task(args.task)
     rng = np.random.default_rng(args.seed)
-    child = get_family(child_category).sample("train", rng)
-    parent = get_family(parent_category).sample("train", rng)
-    child_start = make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
-                            [rng.uniform(0.4, 0.5), rng.uniform(-0.3, -0.2), 0.0])
-    parent_pose = make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
-                            [rng.uniform(0.4, 0.5), rng.uniform(0.075, 0.2), 0.0])
-    expert = hang_mug if args.task == "mug-on-rack" else bowl_on_mug
-    demo = expert(child, parent, child_start, parent_pose, rng)
+    scene = sample_scene(get_family(task.child).sample("train", rng),
+                         get_family(task.parent).sample("train", rng), rng)
+    demo = task.demonstrate(scene.child, scene.parent, scene.child_pose, scene.parent_pose, rng)
     if args.seen:
         from partwarp.observe import observe_objects
 
-        clouds, cameras = observe_objects([child.transformed(child_start),
-                                           parent.transformed(parent_pose)], rng)
+        clouds, cameras = observe_objects([scene.child.transformed(scene.child_pose),
+                                           scene.parent.transformed(scene.parent_pose)], rng)
         demo = dataclasses.replace(demo, child=clouds[0], parent=clouds[1], viewpoints=cameras)
     demo.save(args.out)
     seen = "as four cameras saw it" if args.seen else "complete clouds"

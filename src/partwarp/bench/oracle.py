@@ -1,8 +1,8 @@
 """The oracle: the scripted expert's placement, cleared of the parent's collision shapes.
 
-The expert's pose (:mod:`partwarp.skill.expert`) is geometry on surface meshes; the simulator
-collides convex pieces, which bulge a little past the surface, and the expert's resting height
-for a bowl uses the rim's outer edge. So the oracle takes the smallest move, in
+The expert's pose (:attr:`partwarp.tasks.Task.expert_pose`) is geometry on surface meshes;
+the simulator collides convex pieces, which bulge a little past the surface, and the expert's
+resting height for a bowl uses the rim's outer edge. So the oracle takes the smallest move, in
 ``RETREAT_STEP_M`` steps up to ``MAX_RETREAT_M`` along one of the task's clearing directions
 (up for a bowl; for a mug along the peg, up or down), that leaves it clear of the parent.
 The demonstration uses the same pose, so what the methods learn is a placement the simulator
@@ -15,10 +15,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from partwarp.bench.tasks import Scene, Task
 from partwarp.geometry import invert_pose, make_pose
 from partwarp.sim.world import World
 from partwarp.skill import Demonstration
+from partwarp.tasks import Scene, Task
 
 RETREAT_STEP_M = 0.0005
 MAX_RETREAT_M = 0.05  # 2 cm left 18 of 300 `wide` bowls in the rim (the bowl on convex pieces)
@@ -54,7 +54,7 @@ def expert_demonstration(world: World, task: Task, scene: Scene,
     the cameras at ``viewpoints`` saw them at their start poses (``child_clouds``,
     ``parent_clouds``: part -> (n, 3) world points), as a robot sees a demonstration."""
     transform = oracle_placement(world, task, scene)
-    approach = -task.clearing(scene.parent.transformed(scene.parent_pose))[0]
+    approach = task.approach(scene.parent.transformed(scene.parent_pose))
     return Demonstration(
         scene.child.category, scene.parent.category, child_clouds, parent_clouds, transform,
         tuple(approach), {"expert": True, "task": task.name, "child": dict(scene.child.params),

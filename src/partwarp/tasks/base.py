@@ -1,9 +1,5 @@
-"""The benchmark tasks and their random scenes (R-NDF protocol ranges, docs/anchors.md).
-
-A task names the child and parent categories, the expert's placement (pure geometry, from the
-objects' task frames) and how the parent is held while the success check runs: the rack stays
-fixed as in R-NDF; the mug under a bowl is released (a free body resting on the table), as in
-R-NDF's "remove the parent's hold", so a bowl that tips the mug fails.
+"""What a placement task is, and the random scenes every task is tried on (R-NDF protocol
+ranges, docs/anchors.md).
 
 Scenes: both objects upright on the table with a uniform random yaw, the parent at
 x ~ U[0.4, 0.5], y ~ U[0.075, 0.2], the child at x ~ U[0.4, 0.5], y ~ U[-0.3, -0.2]. In the
@@ -21,16 +17,10 @@ from typing import Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from partwarp.geometry import (
-    invert_pose,
-    line_distance,
-    make_pose,
-    transform_points,
-    yaw_matrix,
-)
+from partwarp.geometry import invert_pose, make_pose, transform_points, yaw_matrix
 from partwarp.objects.base import PartObject
-from partwarp.sim.world import TABLE_Z
-from partwarp.skill.expert import bowl_on_mug_pose, hang_mug_pose
+from partwarp.sim.world import TABLE_Z  # a constant: importing it needs no pybullet
+from partwarp.skill.demonstration import Demonstration
 
 PoseMode = Literal["upright", "any"]
 X_RANGE = (0.4, 0.5)
@@ -38,6 +28,7 @@ PARENT_Y_RANGE = (0.075, 0.2)
 CHILD_Y_RANGE = (-0.3, -0.2)
 MAX_TILT_DEG = 60.0
 HOLD_CLEARANCE_M = 0.05
+CLEARANCE_M = 0.002  # room a solvable pair leaves between the parts that must pass each other
 
 
 @dataclass(frozen=True)
@@ -52,8 +43,7 @@ class Task:
     ``parent_fixed``: the parent is static during the hold check; ``solvable(child, parent)``:
     whether the pair can be done at all (built-in test pairs that cannot are redrawn);
     ``offset(child, child_pose, parent, parent_pose)``: how far (m) a placement is from the
-    task's ideal, finer than success (for mug on rack the peg's axis to the centre of the
-    handle opening; for bowl on mug the rim's centre to the bowl's axis).
+    task's ideal, finer than success.
     """
 
     name: str
@@ -70,62 +60,24 @@ class Task:
         """Whether the expert can place ``child`` on ``parent`` (both carry the task frames)."""
         return all(f in child.frames or f in parent.frames for f in self.frames)
 
+    def approach(self, posed_parent: PartObject) -> np.ndarray:
+        """(3,) unit direction the child moves in at the end of the expert's placement."""
+        return -self.clearing(posed_parent)[0]
 
-def _peg_directions(rack: PartObject) -> np.ndarray:
-    """(3, 3): along the peg towards its tip (a hung mug comes off that way), then up and down
-    square to the peg (the peg sits between handle and cup wall: one of them may touch it)."""
-    axis = rack.frames["peg_tip"][:3, 3] - rack.frames["peg_base"][:3, 3]
-    axis /= np.linalg.norm(axis)
-    up = np.array([0.0, 0.0, 1.0]) - axis[2] * axis
-    up /= np.linalg.norm(up)
-    return np.stack([axis, up, -up])
-
-
-CLEARANCE_M = 0.002
-
-
-def _peg_fits_handle(mug: PartObject, rack: PartObject) -> bool:
-    """The peg passes through the handle's hole with 2 mm to spare on every side."""
-    needed = 2 * (rack.sizes["peg_radius"] + CLEARANCE_M)
-    return min(mug.sizes["handle_opening_width"], mug.sizes["handle_opening_height"]) >= needed
-
-
-def _bowl_wider_than_rim(bowl: PartObject, mug: PartObject) -> bool:
-    """The bowl's outside is wider than the mug's rim, so it can rest on it."""
-    return bowl.sizes["outer_radius"] >= mug.sizes["rim_radius"] + CLEARANCE_M
-
-
-def _peg_to_opening(mug: PartObject, mug_pose: np.ndarray, rack: PartObject,
-                    rack_pose: np.ndarray) -> float:
-    opening = (mug_pose @ mug.frames["handle_opening"])[:3, 3]
-    base, tip = ((rack_pose @ rack.frames[f])[:3, 3] for f in ("peg_base", "peg_tip"))
-    return float(line_distance(opening[None], base, (tip - base) / np.linalg.norm(tip - base))[0])
-
-
-def _rim_to_bowl_axis(bowl: PartObject, bowl_pose: np.ndarray, mug: PartObject,
-                      mug_pose: np.ndarray) -> float:
-    rim = (mug_pose @ mug.frames["rim"])[:3, 3]
-    return float(line_distance(rim[None], bowl_pose[:3, 3], bowl_pose[:3, 2])[0])
-
-
-def _up(_: PartObject) -> np.ndarray:
-    """(1, 3): a bowl comes off a mug upwards."""
-    return np.array([[0.0, 0.0, 1.0]])
-
-
-TASKS: dict[str, Task] = {t.name: t for t in (
-    Task("mug-on-rack", "mug", "rack", hang_mug_pose, _peg_directions,
-         ("handle_opening", "peg_base", "peg_tip"), parent_fixed=True,
-         solvable=_peg_fits_handle, offset=_peg_to_opening),
-    Task("bowl-on-mug", "bowl", "mug", bowl_on_mug_pose, _up, ("rim",), parent_fixed=False,
-         solvable=_bowl_wider_than_rim, offset=_rim_to_bowl_axis),
-)}
-
-
-def get_task(name: str) -> Task:
-    if name not in TASKS:
-        raise ValueError(f"unknown task {name!r}; choose from {sorted(TASKS)}")
-    return TASKS[name]
+    def demonstrate(self, child: PartObject, parent: PartObject, child_start: np.ndarray,
+                    parent_pose: np.ndarray, rng: np.random.Generator, *,
+                    n_points: int = 1500) -> Demonstration:
+        """The expert placing ``child`` (from world pose ``child_start``) on ``parent`` (at
+        ``parent_pose``), pure geometry: complete surface samples of the posed parts."""
+        posed_parent = parent.transformed(parent_pose)
+        final = self.expert_pose(child, posed_parent)
+        clouds = child.sample_part_points(n_points, rng)
+        return Demonstration(child.category, posed_parent.category,
+                             {n: transform_points(child_start, c) for n, c in clouds.items()},
+                             posed_parent.sample_part_points(n_points, rng),
+                             final @ invert_pose(child_start), tuple(self.approach(posed_parent)),
+                             {"expert": True, "child": child.params,
+                              "parent": posed_parent.params})
 
 
 @dataclass(frozen=True)
@@ -159,9 +111,3 @@ def _on_table(rng: np.random.Generator, y_range: tuple[float, float]) -> np.ndar
     """(4, 4) upright pose with a random yaw, base on the table."""
     return make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
                      [rng.uniform(*X_RANGE), rng.uniform(*y_range), TABLE_Z])
-
-
-def expert_placement(task: Task, scene: Scene) -> np.ndarray:
-    """(4, 4) child start -> placed transform that the expert would execute on ``scene``."""
-    final = task.expert_pose(scene.child, scene.parent.transformed(scene.parent_pose))
-    return final @ invert_pose(scene.child_pose)

@@ -1,0 +1,16 @@
+"""The placement tasks, one module each, and the random scenes they are tried on."""
+
+from partwarp.tasks import bowl_on_mug, mug_on_rack
+from partwarp.tasks.base import PoseMode, Scene, Task, sample_scene
+
+TASKS: dict[str, Task] = {t.name: t for t in (mug_on_rack.TASK, bowl_on_mug.TASK)}
+
+
+def get_task(name: str) -> Task:
+    """The task called ``name`` (a key of :data:`TASKS`)."""
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; choose from {sorted(TASKS)}")
+    return TASKS[name]
+
+
+__all__ = ["TASKS", "PoseMode", "Scene", "Task", "get_task", "sample_scene"]
