@@ -8,9 +8,10 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from partwarp.bench.tasks import PoseMode, get_task
+from partwarp.conventions import Mode
 from partwarp.sim.cameras import DEFAULT_RESOLUTION
 from partwarp.skill import METHODS
+from partwarp.tasks import get_task
 
 ORACLE = "oracle"
 
@@ -35,7 +36,7 @@ class BenchConfig:
     seed: int = 0
     test_dist: str = "wide"
     train_dist: str = "train"
-    pose_mode: PoseMode = "upright"
+    pose_mode: Mode = "upright"
     n_train: int = 5
     resolution: tuple[int, int] = DEFAULT_RESOLUTION
     depth_noise_m: float = 0.0
@@ -80,7 +81,7 @@ class TrialResult:
     ``"error"`` with the exception in ``error``; ``timings`` in seconds (``transfer_s`` is the
     method's whole transfer); ``child`` / ``parent``: the test objects' parameters; ``demo``:
     the demonstration whose skill placed it; ``offset_m``: how far the placement is from the
-    task's ideal (:attr:`partwarp.bench.tasks.Task.offset`; None without task frames)."""
+    task's ideal (:attr:`partwarp.tasks.Task.offset`; None without task frames)."""
 
     trial: int
     method: str
