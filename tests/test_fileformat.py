@@ -15,11 +15,11 @@ from partwarp.fileformat import FormatError, read_npz, write_npz
 from partwarp.objects import convex
 from partwarp.skill import demonstration
 from partwarp.skill.demonstration import Demonstration, DemonstrationFileError
-from partwarp.skill.transfer import Skill, SkillFileError
+from partwarp.skill.learned import Skill, SkillFileError
 from partwarp.warp import model
 from partwarp.warp.model import ModelFileError, ShapeModel
 
-transfer = importlib.import_module("partwarp.skill.transfer")  # the package exports transfer()
+learned = importlib.import_module("partwarp.skill.learned")
 
 
 def _shape_model() -> ShapeModel:
@@ -54,8 +54,8 @@ def _truncate(path) -> None:
     path.write_bytes(data[: len(data) // 2])
 
 
-def _skill_file(path, version: int = transfer.FORMAT_VERSION) -> None:
-    write_npz(path, {"format": transfer.FORMAT_NAME, "version": version},
+def _skill_file(path, version: int = learned.FORMAT_VERSION) -> None:
+    write_npz(path, {"format": learned.FORMAT_NAME, "version": version},
               {"pair/cup/peg/anchors": np.zeros((2, 3), np.int64)})
 
 
@@ -109,7 +109,7 @@ def test_the_cli_names_a_truncated_demonstration(tmp_path, capsys):
 @pytest.mark.parametrize("module, load, error, header_key", [
     (model, ShapeModel.load, ModelFileError, "metadata"),
     (demonstration, Demonstration.load, DemonstrationFileError, "meta"),
-    (transfer, lambda p: Skill.load(p, None, None), SkillFileError, "meta"),
+    (learned, lambda p: Skill.load(p, None, None), SkillFileError, "meta"),
 ])
 def test_a_foreign_or_newer_file_is_refused(tmp_path, module, load, error, header_key):
     foreign = tmp_path / "foreign.npz"

@@ -177,7 +177,7 @@ def _transfer(args: argparse.Namespace) -> int:
     from partwarp.fileformat import read_npz
     from partwarp.observation import Observation
     from partwarp.skill import Skill, transfer
-    from partwarp.skill.transfer import FORMAT_NAME, FORMAT_VERSION, SkillFileError
+    from partwarp.skill.learned import FORMAT_NAME, FORMAT_VERSION, SkillFileError
 
     _refuse_existing(args.out, args.force)
     views = np.array([_camera(text) for text in args.camera]).reshape(-1, 3)

@@ -1,6 +1,6 @@
 """Salient relations: which (child part, parent part) pairs a skill should satisfy (PSW III-C).
 
-A relation set is scored by a caller-given function (in :mod:`partwarp.skill.transfer`: the pose
+A relation set is scored by a caller-given function (in :mod:`partwarp.skill.learn`: the pose
 error of transferring the demonstration onto itself in new poses). Up to ``MAX_EXHAUSTIVE``
 pairs every non-empty subset is scored (2^n - 1 sets); beyond that a greedy forward search adds
 the pair that helps most until no pair helps (at most n^2 / 2 sets).

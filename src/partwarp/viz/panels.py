@@ -19,7 +19,7 @@ from partwarp.bench import ORACLE, Bench, RowDetails, TrialDetails
 from partwarp.category import WHOLE
 from partwarp.geometry import transform_points
 from partwarp.objects.base import PartObject
-from partwarp.skill.transfer import unit_models
+from partwarp.skill.method import unit_models
 
 MAX_POINTS = 1000  # per part cloud (a third as the fits' grey backdrop, half per reconstruction)
 LABELS = {"psw": "PSW", "iw": "IW", ORACLE: "expert (oracle)"}

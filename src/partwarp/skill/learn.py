@@ -1,0 +1,122 @@
+"""Learning a skill from one demonstration: the interaction points of every (child unit,
+parent unit) pair at A's final pose, and the relations to keep."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from partwarp.category import CategoryModel
+from partwarp.conventions import Mode, RandomLike, as_generator
+from partwarp.geometry import invert_pose, make_pose, transform_points, yaw_matrix
+from partwarp.observation import Observation
+from partwarp.skill.demonstration import Demonstration
+from partwarp.skill.interaction import (
+    DELTA_M,
+    K_ANCHORS,
+    MAX_POINTS,
+    find_interaction_points,
+)
+from partwarp.skill.learned import Skill
+from partwarp.skill.method import Method, get_method, unit_clouds, unit_models
+from partwarp.skill.placement import (
+    ends_resting,
+    placement_error,
+)
+from partwarp.skill.selection import RelationSet, select_relations
+from partwarp.skill.transfer import fit_units, place_relations
+from partwarp.warp import FitOptions
+
+SELF_TRIALS = 2  # re-posed copies of each demonstration that score a relation set
+REPOSE_SHIFT_M = 0.1  # the re-posed copies move by up to this much along x and y
+SCORE_STRIDE = 4  # every 4th seen child point measures a set's placement error (for speed)
+
+
+def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: CategoryModel, *,
+                method: str | Method = "psw", rng: RandomLike = 0,
+                extra_demos: Sequence[Demonstration] = (), mode: Mode = "upright",
+                delta: float = DELTA_M, max_points: int = MAX_POINTS, k: int = K_ANCHORS,
+                options: FitOptions | None = None, self_trials: int = SELF_TRIALS) -> Skill:
+    """Learn a skill from ``demo``; ``extra_demos`` only help score the relation sets.
+
+    Relation sets are scored by the mean placement error (:func:`placement_error`: Chamfer, m,
+    between the child's cloud at the predicted and at the demonstrated final pose) of the
+    transfer of each demonstration onto its own objects, re-posed ``self_trials`` times by a
+    random yaw and shift and fitted afresh: a set that leans on a part whose pose the fit cannot
+    pin down (a cup's yaw, a trunk's) then scores badly, while a bowl's own arbitrary yaw does not
+    count against any set.
+    """
+    method = get_method(method)
+    rng = as_generator(rng)
+    for d in (demo, *extra_demos):
+        _check_demo(d, child_model, parent_model)
+    child_units, parent_units = unit_models(child_model, method), unit_models(parent_model, method)
+    seen_child, seen_parent = demo.observations()
+    child_fit = fit_units(child_model, seen_child, method, mode, rng, options)
+    parent_fit = fit_units(parent_model, seen_parent, method, mode, rng, options)
+    interactions, skipped = {}, []
+    for c in child_fit.fits:
+        final = dataclasses.replace(child_fit.fits[c], pose=demo.transform @ child_fit.fits[c].pose)
+        for p in parent_fit.fits:
+            ip = find_interaction_points(c, child_units[c], final, p, parent_units[p],
+                                         parent_fit.fits[p], rng, delta, max_points, k)
+            if ip is None:
+                skipped.append((c, p))
+            else:
+                interactions[(c, p)] = ip
+    if not interactions:
+        raise ValueError(f"the child and parent never come within {delta} m of each other at the "
+                         "demonstrated final pose: no interaction points, nothing to learn")
+    pairs = tuple(interactions)
+    parts = (interactions, child_units, parent_units)
+    if method.select and len(pairs) > 1:
+        trials = [_reposed(d, rng) for d in (demo, *extra_demos) for _ in range(self_trials)]
+        fitted = [(fit_units(child_model, c, method, mode, rng, options),
+                   fit_units(parent_model, p, method, mode, rng, options),
+                   unit_clouds(c.clouds, method), T) for c, p, T in trials]
+
+        def score(relations: RelationSet) -> float:
+            return float(np.mean([placement_error(
+                place_relations(parts, relations, cf, pf, obs, rng)[0].transform, T,
+                np.concatenate(list(obs.values()))[::SCORE_STRIDE]) for cf, pf, obs, T in fitted]))
+
+        contacts = {p: contact for p in pairs
+                    if (contact := interactions[p].contact) is not None}
+        relations, scores = select_relations(pairs, score, contacts)
+    else:
+        relations, scores = pairs, {}
+    anchor_pose = parent_fit.fits[relations[0][1]].pose
+    approach = anchor_pose[:3, :3].T @ np.asarray(demo.approach)
+    # from what was seen, not from a method's reconstruction: every method decides alike
+    rests = ends_resting(transform_points(demo.transform,
+                                          np.concatenate(list(demo.child.values()))),
+                         np.concatenate(list(demo.parent.values())), np.asarray(demo.approach))
+    return Skill(method, child_model, parent_model, interactions, relations, tuple(skipped),
+                 scores, approach, rests, mode, delta, k)
+
+
+def _check_demo(demo: Demonstration, child_model: CategoryModel,
+                parent_model: CategoryModel) -> None:
+    for side, clouds, model, category in (("child", demo.child, child_model, demo.child_category),
+                                          ("parent", demo.parent, parent_model,
+                                           demo.parent_category)):
+        if category != model.category:
+            raise ValueError(f"the demonstration's {side} is a {category}, the model a "
+                             f"{model.category}")
+        lacking = [n for n in model.part_names if n not in clouds]
+        if lacking:
+            raise ValueError(f"the demonstration's {side} ({category}) lacks part(s) {lacking}; "
+                             f"the category needs {list(model.part_names)}")
+
+
+def _reposed(demo: Demonstration, rng: np.random.Generator
+             ) -> tuple[Observation, Observation, np.ndarray]:
+    """The child and the parent as seen after random upright moves (each with its cameras, which
+    see it as they saw it before), and the expected transform."""
+    moves = [make_pose(yaw_matrix(rng.uniform(-np.pi, np.pi)),
+                       [*rng.uniform(-REPOSE_SHIFT_M, REPOSE_SHIFT_M, 2), 0.0]) for _ in range(2)]
+    child, parent = (seen.moved(move)
+                     for move, seen in zip(moves, demo.observations(), strict=True))
+    return child, parent, moves[1] @ demo.transform @ invert_pose(moves[0])
