@@ -2,8 +2,8 @@
 
 :func:`run_demo` trains (or reads cached) category models on built-in objects, records the
 expert's demonstration in simulation, transfers it to ``n`` new ``wide`` objects with PSW and IW
-and checks each placement in simulation, all through :func:`partwarp.bench.runner.prepare` and
-:func:`~partwarp.bench.runner.run_trial_details`: trial ``i`` is the benchmark's trial ``i``
+and checks each placement in simulation, all through :func:`partwarp.bench.lessons.prepare` and
+:func:`~partwarp.bench.trial.run_trial_details`: trial ``i`` is the benchmark's trial ``i``
 (``partwarp bench --task T --trials N --seed S`` gives the same results). It writes
 ``report.html`` (self-contained, opens offline) and ``overview.png`` into the output folder.
 

@@ -3,16 +3,11 @@
 from partwarp.bench.config import ORACLE, BenchConfig, TrialResult
 from partwarp.bench.lessons import Bench, Lesson, Trainer, prepare
 from partwarp.bench.oracle import expert_demonstration, oracle_placement
-from partwarp.bench.runner import (
-    RowDetails,
-    TrialDetails,
-    read_results,
-    run_benchmark,
-    run_trial,
-    run_trial_details,
-)
+from partwarp.bench.results import read_results
+from partwarp.bench.runner import run_benchmark
 from partwarp.bench.success import FAILURES, Outcome, check_placement
 from partwarp.bench.summary import MethodSummary, demo_table, summarize, summary_table
+from partwarp.bench.trial import RowDetails, TrialDetails, run_trial, run_trial_details
 
 __all__ = ["FAILURES", "ORACLE", "Bench", "BenchConfig", "Lesson", "MethodSummary", "Outcome",
            "RowDetails", "Trainer", "TrialDetails", "TrialResult", "check_placement",
