@@ -192,6 +192,27 @@ def test_a_bad_number_of_demonstrations_is_refused_before_any_work(demos, capsys
         BenchConfig("mug-on-rack", trials=6, demos=int(demos))
 
 
+@pytest.mark.parametrize(("options", "message"), [
+    ({"test_dist": "huge"}, "unknown distribution 'huge'"),
+    ({"train_dist": "huge"}, "unknown distribution 'huge'"),
+    ({"pose_mode": "sideways"}, "mode must be one of"),
+    ({"resolution": (0, 240)}, "resolution must be two positive"),
+    ({"drop": 1.0}, "dropped fraction in"),
+])
+def test_bad_settings_are_refused_when_the_config_is_made(options, message, tmp_path,
+                                                          capsys):
+    with pytest.raises(ValueError, match=message):
+        BenchConfig("mug-on-rack", **options)
+    if "test_dist" in options:  # on the command line too, before training, leaving no file
+        from partwarp.cli import main
+
+        out = tmp_path / "trials.jsonl"
+        assert main(["bench", "--task", "mug-on-rack", "--test-dist", "huge", "--out",
+                     str(out)]) == 2
+        assert "unknown distribution 'huge'" in capsys.readouterr().err
+        assert not out.exists()
+
+
 def test_a_results_file_of_another_run_is_refused(tmp_path):
     out = tmp_path / "trials.jsonl"
     out.write_text(json.dumps({"config": BenchConfig("bowl-on-mug").to_dict()}) + "\n")

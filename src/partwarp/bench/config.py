@@ -8,7 +8,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from partwarp.conventions import Mode
+from partwarp.conventions import Mode, check_mode
+from partwarp.objects import get_family
 from partwarp.sim.cameras import DEFAULT_RESOLUTION
 from partwarp.skill import METHODS
 from partwarp.tasks import get_task
@@ -26,7 +27,7 @@ class BenchConfig:
     from (ignored for a category whose objects are given; ``objects`` then names their source);
     ``resolution``: camera image (width, height); ``depth_noise_m`` / ``drop``: see
     :func:`partwarp.sim.cameras.observe`; ``viewpoints``: the methods get the cameras'
-    positions with the clouds (the fits' free-space term, ``FitOptions.viewpoints``), as a
+    positions with the clouds (the fits' free-space term, :mod:`partwarp.observation`), as a
     robot knows its cameras' extrinsics.
     """
 
@@ -58,6 +59,17 @@ class BenchConfig:
         if not 1 <= self.demos <= self.trials:
             raise ValueError(f"the number of demonstrations must be between 1 and the number "
                              f"of trials ({self.trials}), got {self.demos}")
+        check_mode(self.pose_mode)
+        task = get_task(self.task)
+        for dist in (self.test_dist, self.train_dist):  # before any training, not after it
+            for category in (task.child, task.parent):
+                get_family(category).check_dist(dist)
+        if len(self.resolution) != 2 or min(self.resolution) < 1:
+            raise ValueError(f"camera resolution must be two positive pixel counts, got "
+                             f"{self.resolution}")
+        if not (self.depth_noise_m >= 0 and 0 <= self.drop < 1):
+            raise ValueError(f"need depth noise >= 0 m and a dropped fraction in [0, 1), got "
+                             f"{self.depth_noise_m} and {self.drop}")
 
     @property
     def rows(self) -> tuple[str, ...]:
