@@ -74,7 +74,7 @@ class Bench:
 
 
 def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject]] | None = None,
-            test_objects: Mapping[str, Sequence[PartObject]] | None = None,
+            test_objects: Mapping[str, Sequence[PartObject]] | None = None, *,
             trainer: Trainer = train_category, workers: int = 1, progress: bool = False,
             **train_options: Any) -> Bench:
     """Learn ``config.demos`` lessons (module docstring), in ``workers`` processes.

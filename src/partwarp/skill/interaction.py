@@ -77,7 +77,7 @@ def surface_points(model: ShapeModel, latent: np.ndarray) -> np.ndarray:
 
 def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit, parent: str,
                             parent_model: ShapeModel, parent_fit: Fit, rng: np.random.Generator,
-                            delta: float = DELTA_M, max_points: int = MAX_POINTS,
+                            *, delta: float = DELTA_M, max_points: int = MAX_POINTS,
                             k: int = K_ANCHORS) -> InteractionPoints | None:
     """Interaction points of a pair, ``child_fit`` posed at A's final pose; None without contact."""
     parent_world = transform_points(parent_fit.pose, parent_fit.scale

@@ -61,7 +61,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
         final = dataclasses.replace(child_fit.fits[c], pose=demo.transform @ child_fit.fits[c].pose)
         for p in parent_fit.fits:
             ip = find_interaction_points(c, child_units[c], final, p, parent_units[p],
-                                         parent_fit.fits[p], rng, delta, max_points, k)
+                                         parent_fit.fits[p], rng, delta=delta,
+                                         max_points=max_points, k=k)
             if ip is None:
                 skipped.append((c, p))
             else:

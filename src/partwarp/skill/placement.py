@@ -158,7 +158,7 @@ def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarr
 
 
 def free_travel(child_points: np.ndarray, parent_points: np.ndarray, approach: np.ndarray,
-                limit: float, width: float = SETTLE_WIDTH_M) -> float:
+                limit: float, *, width: float = SETTLE_WIDTH_M) -> float:
     """How far (m, at most ``limit``) the child can move along ``approach`` (3,) before its
     first contact with the parent.
 
@@ -189,7 +189,7 @@ def ends_resting(final_child: np.ndarray, parent: np.ndarray, approach: np.ndarr
 
 
 def settle(placement: np.ndarray, child_points: np.ndarray, parent_points: np.ndarray,
-           approach: np.ndarray, back: float = SETTLE_BACK_M,
+           approach: np.ndarray, *, back: float = SETTLE_BACK_M,
            standoff: float = SETTLE_STANDOFF_M) -> tuple[np.ndarray, float]:
     """The placement (4, 4) stopped short of first contact on a straight approach; and the
     stop (m).

@@ -14,7 +14,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 
-def surface_distances(points: np.ndarray, mesh: trimesh.Trimesh, rng: np.random.Generator,
+def surface_distances(points: np.ndarray, mesh: trimesh.Trimesh, rng: np.random.Generator, *,
                       n_reference: int = 50_000, k: int = 8) -> np.ndarray:
     """Distance (n,) in metres from each of ``points`` (n, 3) to the surface of ``mesh``."""
     reference, faces = trimesh.sample.sample_surface(mesh, n_reference, seed=rng)

@@ -46,6 +46,7 @@ class CPDWarp:
 def register_nonrigid(
     source: np.ndarray,
     target: np.ndarray,
+    *,
     alpha: float = 0.01,
     beta: float = 0.5,
     unit: float | None = None,
