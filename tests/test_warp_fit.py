@@ -158,3 +158,16 @@ def test_bad_clouds(data):
     from_points = train_shape_model([rng.normal(size=(60, 3)) * 0.05 for _ in range(2)], rng)
     with pytest.raises(ValueError, match="viewpoints needs outward normals"):
         fit_shape(from_points, np.ones((50, 3)), viewpoints=[(1.0, 0.0, 0.0)])
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ({"trim": 1.5}, r"trim is a fraction .* got 1\.5"),  # once a "perfect" fit, cost 0.0
+    ({"n_refine": 0}, "n_refine must be an integer >= 1"),  # once "min() arg is an empty"
+    ({"max_iterations": -3}, "max_iterations must be an integer >= 1"),  # once a TypeError
+    ({"n_starts": 0}, "n_starts must be None or an integer >= 1"),
+    ({"noise": 0.0}, "noise must be positive"),
+    ({"prune_iterations": 40}, "exceeds max_iterations"),
+])
+def test_bad_fit_options_are_refused_when_made(options, message):
+    with pytest.raises(ValueError, match=message):
+        FitOptions(**options)
