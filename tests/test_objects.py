@@ -217,3 +217,11 @@ def test_unknown_family_and_distribution_are_named():
         get_family("cat")
     with pytest.raises(ValueError, match="unknown distribution 'huge'"):
         get_family("mug").sample("huge", np.random.default_rng(0))
+
+
+def test_sample_takes_a_seed_or_a_generator_alike():
+    mugs = get_family("mug")
+    by_seed = mugs.sample("train", rng=3)
+    assert by_seed.params == mugs.sample("train", np.random.default_rng(3)).params
+    with pytest.raises(TypeError, match="rng must be a numpy Generator, an integer seed or None"):
+        mugs.sample("train", rng=0.5)
