@@ -245,3 +245,110 @@ def test_users_object_folders_run_end_to_end(tmp_path, world):
     # folders keep no task frames: no expert pose, said so instead of guessed
     assert oracle.failure == "error" and "task frames" in oracle.error
 
+
+
+@pytest.fixture
+def no_training(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("training started")
+
+    monkeypatch.setattr("partwarp.bench.prepare", refuse)
+
+
+def test_a_report_or_summary_is_overwritten_only_with_force(tmp_path, monkeypatch, capsys,
+                                                            no_training):
+    from partwarp.cli import main
+
+    for flag in ("--report", "--json"):
+        old = tmp_path / f"old{flag}"
+        old.write_text("kept")
+        argv = ["bench", "--task", "mug-on-rack", flag, str(old)]
+        assert main(argv) == 2  # once overwritten after the whole run
+        assert f"{old} exists; pass --force to overwrite" in capsys.readouterr().err
+        assert old.read_text() == "kept"
+        with pytest.raises(AssertionError, match="training started"):
+            main([*argv, "--force"])
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--resolution", "320x"], "--resolution takes WIDTHxHEIGHT"),  # once int('') after parsing
+    (["--methods", "psw,nope"], "unknown method(s) ['nope']"),
+    (["--workers", "0"], "--workers must be at least 1, got 0"),
+    (["--workers", "-1"], "--workers must be at least 1, got -1"),
+])
+def test_bad_values_are_refused_before_any_work_leaving_no_file(tmp_path, capsys, no_training,
+                                                                 argv, message):
+    from partwarp.cli import main
+
+    out, report = tmp_path / "trials.jsonl", tmp_path / "report.md"
+    assert main(["bench", "--task", "mug-on-rack", *argv, "--out", str(out), "--report",
+                 str(report)]) == 2
+    assert message in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_rerun_says_what_it_resumes_and_another_runs_file_is_refused_first(
+        tmp_path, monkeypatch, capsys, no_training):
+    from partwarp.bench.config import TrialResult
+    from partwarp.cli import main
+
+    out = tmp_path / "trials.jsonl"
+    rows = [TrialResult(trial=t, method=m, success=True, failure=None, error=None, timings={},
+                        child={}, parent={}).to_dict()
+            for t, methods in ((0, ("psw", "iw", "oracle")), (1, ("psw",))) for m in methods]
+    out.write_text("\n".join(json.dumps(line) for line in [
+        {"config": BenchConfig("mug-on-rack", trials=3).to_dict()}, *rows]) + "\n")
+    with pytest.raises(AssertionError, match="training started"):
+        main(["bench", "--task", "mug-on-rack", "--trials", "3", "--out", str(out)])
+    assert f"resuming {out}: 1 of 3 trials already done" in capsys.readouterr().err
+    # a file of another run: refused before training (once after it)
+    assert main(["bench", "--task", "mug-on-rack", "--trials", "4", "--out", str(out)]) == 2
+    assert "another configuration" in capsys.readouterr().err
+
+
+def test_learning_says_what_it_trains_or_reads_and_its_bar_advances(tmp_path, capsys,
+                                                                     monkeypatch):
+    from tqdm import tqdm
+
+    from partwarp.cache import ModelCache
+
+    bars = []
+
+    def recorded(*args, **kwargs):  # the lessons' bar, with every update it gets
+        bar = tqdm(*args, **kwargs)
+        bars.append((bar.total, []))
+        update = bar.update
+        bar.update = lambda n=1: (bars[-1][1].append(n), update(n))[1]
+        return bar
+
+    monkeypatch.setattr("partwarp.bench.lessons.tqdm", recorded)
+    config = BenchConfig("bowl-on-mug", methods=("psw",), trials=1, test_dist="train",
+                         n_train=2)
+    for _ in range(2):
+        prepare(config, trainer=ModelCache(tmp_path, progress=True).train, progress=True,
+                **SMALL_MODELS)
+    # a step per model, the demonstration and the skill (once one step for all: 0 % until done)
+    assert [(total, [n for n in updates if n]) for total, updates in bars] == [(4, [1] * 4)] * 2
+    first, second = capsys.readouterr().err.split("learning from demonstrations: 100%", 1)
+    assert "training bowl models (2 objects)" in first and "from the cache" not in first
+    assert "bowl models from the cache" in second and "mug models from the cache" in second
+
+
+@pytest.mark.parametrize(("argv", "says"), [
+    ([], True), (["--quiet"], False),
+    (["--workers", "2", "--demos", "2"], False),  # lessons in a pool: quiet, not interleaved
+])
+def test_the_command_trains_through_the_cache_and_says_so_unless_quiet(monkeypatch, argv, says):
+    from partwarp.cache import ModelCache
+    from partwarp.cli import main
+
+    trainers = []
+
+    def stop(*args, trainer, **kwargs):
+        trainers.append(trainer)
+        raise RuntimeError("stopped before training")
+
+    monkeypatch.setattr("partwarp.bench.prepare", stop)
+    assert main(["bench", "--task", "mug-on-rack", "--trials", "2", *argv]) == 2
+    cache = trainers[0].__self__
+    assert isinstance(cache, ModelCache) and cache.progress is says

@@ -165,3 +165,14 @@ def test_label_rules_and_adjacency():
                 < np.linalg.norm(clouds["branch"][~near] - root, axis=1).mean())
     with pytest.raises(ValueError, match="label rule"):
         LabelRule("closest")
+
+
+def test_a_degenerate_part_cloud_is_refused_by_name_before_any_part_is_fitted(mug_model,
+                                                                            monkeypatch):
+    clouds = get_family("mug").sample("train", np.random.default_rng(4)).sample_points(
+        600, np.random.default_rng(5))
+    monkeypatch.setattr("partwarp.category.fit_shape", None)  # no part may be fitted first
+    with pytest.raises(ValueError, match="the mug's handle cloud is degenerate"):
+        fit_object(mug_model, {**clouds, "handle": np.tile(clouds["handle"][:1], (50, 1))})
+    with pytest.raises(ValueError, match="the mug's cup cloud spans .* millimetres"):
+        fit_object(mug_model, {**clouds, "cup": clouds["cup"] * 1000.0})

@@ -50,3 +50,19 @@ def test_bad_inputs_give_exit_code_2(models_dir, tmp_path, capsys):
                  str(tmp_path / "f.json")]) == 2
     assert "none.npz: no such file" in capsys.readouterr().err
     assert main(["models", "train", "mug", "--n", "1", "--out", str(tmp_path / "m")]) == 2
+
+
+@pytest.mark.parametrize(("points", "message"), [
+    (np.full((500, 3), 0.05), "degenerate: 500 points, 1 distinct"),  # once a perfect fit
+    (np.random.default_rng(0).normal(size=(500, 3)) * 40.0, "looks like millimetres"),
+])
+def test_a_cloud_no_object_in_metres_gives_is_refused_naming_the_file(models_dir, tmp_path,
+                                                                      capsys, points, message):
+    cloud = tmp_path / "odd.ply"
+    save_cloud(cloud, points)
+    out = tmp_path / "fit.json"
+    assert main(["models", "fit", str(models_dir / "handle.npz"), "--cloud", str(cloud),
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"partwarp: error: {cloud}") and message in err, err
+    assert not out.exists()

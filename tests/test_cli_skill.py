@@ -90,3 +90,19 @@ def test_learning_needs_the_models_of_both_categories(workspace, tmp_path, capsy
     assert main(["skill", "learn", "--demo", str(workspace / "demo.npz"), "--models",
                  str(tmp_path), "--out", str(tmp_path / "s.npz")]) == 2
     assert "no mug model" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("command", "file"), [("learn", "demo.npz"), ("transfer", "skill.npz")])
+def test_a_truncated_demonstration_or_skill_gets_one_line(workspace, tmp_path, capsys, command,
+                                                         file):
+    cut = tmp_path / file  # half of the file: its zip directory is gone (once a BadZipFile)
+    data = (workspace / file).read_bytes()
+    cut.write_bytes(data[:len(data) // 2])
+    argv = (["skill", "learn", "--demo", str(cut), "--models", str(workspace / "models")]
+            if command == "learn" else
+            ["skill", "transfer", str(cut), "--child", f"cup={workspace / 'mug_cup.ply'}",
+             "--parent", str(workspace / "rack.npz")])
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"partwarp: error: {cut}: not a readable") and err.count("\n") == 1
+    assert "damaged or truncated" in err and not (tmp_path / "out").exists()

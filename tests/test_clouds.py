@@ -43,3 +43,26 @@ def test_errors(tmp_path):
     (tmp_path / "junk.pcd").write_text("garbage\n")
     with pytest.raises(ValueError, match="junk.pcd: cannot read"):
         load_cloud(tmp_path / "junk.pcd")
+
+
+def test_a_ply_without_y_and_z_is_refused_naming_the_missing_fields(tmp_path):
+    path = tmp_path / "x_only.ply"  # once a KeyError 'y'
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n"
+                    "1\n2\n3\n")
+    with pytest.raises(ValueError, match=r"x_only.ply: .*vertices lack y, z \(they declare x\)"):
+        load_cloud(path)
+
+
+@pytest.mark.parametrize("ext", ["ply", "pcd"])
+@pytest.mark.parametrize("binary", [False, True])
+def test_a_cloud_with_fewer_points_than_its_header_declares_is_refused(tmp_path, ext, binary):
+    path = tmp_path / f"cut.{ext}"  # an ascii file was read as its 50 points, silently
+    save_cloud(path, np.random.default_rng(1).normal(size=(217, 3)), binary=binary)
+    raw = path.read_bytes()
+    start = raw.index(b"\n", raw.index(b"DATA" if ext == "pcd" else b"end_header")) + 1
+    body = raw[start:]
+    kept = (b"".join(body.splitlines(keepends=True)[:50]) if not binary
+            else body[:len(body) * 50 // 217])
+    path.write_bytes(raw[:start] + kept)  # 217 points declared, 50 held
+    with pytest.raises(ValueError, match="cut.*declares 217 points, the file holds only 50"):
+        load_cloud(path)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from partwarp.geometry import chamfer, make_pose, rotation_angle, transform_points
-from partwarp.objects import get_family
+from partwarp.geometry import chamfer, check_cloud, make_pose, rotation_angle, transform_points
+from partwarp.objects import FAMILIES, get_family
 from partwarp.objects.rack import RackParams, build_rack
 from partwarp.observation import fuse, orbit_camera
 from partwarp.observe import observe
@@ -157,7 +157,27 @@ def test_bad_clouds(data):
     rng = np.random.default_rng(0)
     from_points = train_shape_model([rng.normal(size=(60, 3)) * 0.05 for _ in range(2)], rng)
     with pytest.raises(ValueError, match="viewpoints needs outward normals"):
-        fit_shape(from_points, np.ones((50, 3)), viewpoints=[(1.0, 0.0, 0.0)])
+        fit_shape(from_points, rng.normal(size=(50, 3)) * 0.05, viewpoints=[(1.0, 0.0, 0.0)])
+
+
+def test_identical_points_and_a_cloud_in_millimetres_are_refused(data):
+    model, objects = data
+    cloud = objects[0].sample_points(500, np.random.default_rng(0))["cup"]
+    # once a perfect fit (chamfer 0.00 mm, cost 0.000) and a 20 m chamfer (confidence 0.00)
+    with pytest.raises(ValueError, match="degenerate: 500 points, 1 distinct"):
+        fit_shape(model, np.tile(cloud[:1], (500, 1)))
+    with pytest.raises(ValueError, match="looks like millimetres; scale it to metres"):
+        fit_shape(model, cloud * 1000.0)
+
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_no_object_in_metres_is_refused_by_the_cloud_checks(family):
+    """The thresholds leave every built-in object alone, its parts and the whole."""
+    rng = np.random.default_rng(0)
+    for obj in get_family(family).sample_many("wide", 5, seed=0):
+        clouds = obj.sample_points(300, rng)
+        for name, cloud in {**clouds, "whole": np.concatenate(list(clouds.values()))}.items():
+            check_cloud(cloud, f"{family} {name}")
 
 
 @pytest.mark.parametrize(("options", "message"), [

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from partwarp import __version__
 from partwarp.category import CategoryModel, train_category
@@ -60,9 +61,9 @@ class ModelCache:
         entry = (self.folder or cache_root() / "models") / f"{category}-{key[:24]}"
         model = _read_entry(entry, key, rng)
         self.hits[category] = model is not None
-        if self.progress:
-            print(f"training {category} models (cached: no) ..." if model is None
-                  else f"{category} models (cached: yes): {entry}", file=sys.stderr, flush=True)
+        if self.progress:  # tqdm.write: a line that leaves running progress bars intact
+            tqdm.write(f"training {category} models ({len(objects)} objects)" if model is None
+                       else f"{category} models from the cache ({entry})", file=sys.stderr)
         if model is None:
             model = train_category(objects, rng, progress=self.progress, **options)
             _write_entry(entry, key, model, rng)
@@ -109,9 +110,11 @@ def _write_entry(entry: Path, key: str, model: CategoryModel, rng: np.random.Gen
         if entry.exists():
             shutil.rmtree(entry)
         tmp.rename(entry)
+        tmp = None
     except OSError as exc:  # a cache that cannot be written costs time, not the run
-        if tmp is not None:
-            shutil.rmtree(tmp, ignore_errors=True)
         warnings.warn(f"could not cache the {model.category} models in {entry} ({exc})",
                       stacklevel=3)
+    finally:  # also on Ctrl-C: no half-written entry is left
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
 

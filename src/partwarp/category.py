@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from partwarp.conventions import Mode, OutputExistsError, RandomLike, as_generator
 from partwarp.fileformat import load_arrays, parse_header, write_arrays
-from partwarp.geometry import nearest_distances
+from partwarp.geometry import check_cloud, nearest_distances
 from partwarp.objects.base import PartObject
 from partwarp.observation import Observation
 from partwarp.relations import (
@@ -154,7 +154,7 @@ def train_category(objects: Sequence[PartObject], rng: RandomLike = 0, *,
     meta = {**(metadata or {}), "category": objects[0].category}
     models = {}
     for name in tqdm([*names, WHOLE], desc=f"training {meta['category']} models",
-                     disable=not progress):
+                     disable=not progress, leave=None):  # under another bar: gone when done
         meshes = [o.mesh() if name == WHOLE else o.parts[name].mesh for o in objects]
         models[name] = train_shape_model(meshes, rng, metadata={**meta, "part": name},
                                          **train_options)
@@ -252,6 +252,8 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
     if not observed:
         raise ValueError(f"the observation holds no part of the {model.category} with at least "
                          f"{min_points} points")
+    for name, cloud in observed.items():  # every part, before any is fitted
+        check_cloud(cloud, f"the {model.category}'s {name} cloud")
     if variant == WHOLE:
         cloud = np.concatenate([observed[n] for n in model.part_names if n in observed])
         whole = fit_shape(model.whole, cloud, mode=mode, rng=rng, options=options,

@@ -30,7 +30,7 @@ from partwarp.bench import (
     summarize,
 )
 from partwarp.cache import ModelCache
-from partwarp.conventions import OutputExistsError
+from partwarp.conventions import OutputExistsError, check_writable
 from partwarp.tasks import get_task
 from partwarp.viz.report import REPORT_MARKER
 
@@ -56,10 +56,11 @@ class DemoResult:
 
 
 def check_output(out: Path, force: bool) -> None:
-    """Refuse an output folder that holds anything but a previous demo report, or a previous
-    report without ``force``."""
+    """Refuse an output folder that cannot be written, holds anything but a previous demo
+    report, or a previous report without ``force``."""
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"{out} is a file, not a folder; choose another output folder")
+    check_writable(out, folder=True)
     if not out.is_dir():
         return
     foreign = sorted(p.name for p in out.iterdir() if p.name not in DEMO_FILES)

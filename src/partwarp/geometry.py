@@ -29,6 +29,36 @@ def check_points(points: ArrayLike, name: str = "points", min_points: int = 1) -
     return arr
 
 
+# what an object's cloud in metres can be (objects are 2 cm to 1 m): a cloud spanning more
+# than MAX_CLOUD_EXTENT_M is in other units (a 2 cm object in millimetres spans 20), one
+# spanning less than MIN_CLOUD_EXTENT_M or with fewer than MIN_DISTINCT_POINTS different points
+# fixes no shape or pose (a camera's pixels lie millimetres apart)
+MAX_CLOUD_EXTENT_M = 5.0
+MIN_CLOUD_EXTENT_M = 1e-3
+MIN_DISTINCT_POINTS = 4
+
+
+def check_cloud(points: ArrayLike, name: str = "cloud", min_points: int = 1) -> np.ndarray:
+    """:func:`check_points`, then a ValueError if the cloud cannot be an object in metres: it
+    spans more than ``MAX_CLOUD_EXTENT_M`` (millimetres?), or it is degenerate (fewer than
+    ``MIN_DISTINCT_POINTS`` distinct points, or spanning less than ``MIN_CLOUD_EXTENT_M``).
+    The span is the diagonal of the points' bounding box."""
+    arr = check_points(points, name, min_points)
+    if not len(arr):
+        return arr
+    extent = float(np.linalg.norm(np.ptp(arr, axis=0)))
+    if extent > MAX_CLOUD_EXTENT_M:
+        raise ValueError(f"{name} spans {extent:.4g} m, more than any object "
+                         f"({MAX_CLOUD_EXTENT_M:g} m): it looks like millimetres; scale it to "
+                         "metres (x 0.001)")
+    distinct = len(np.unique(arr, axis=0))
+    if distinct < MIN_DISTINCT_POINTS or extent < MIN_CLOUD_EXTENT_M:
+        raise ValueError(f"{name} is degenerate: {len(arr)} points, {distinct} distinct, "
+                         f"spanning {extent * 1e3:.2f} mm (needs at least {MIN_DISTINCT_POINTS} "
+                         f"distinct points spanning {MIN_CLOUD_EXTENT_M * 1e3:g} mm)")
+    return arr
+
+
 def check_pose(pose: ArrayLike, name: str = "pose") -> np.ndarray:
     """Return ``pose`` as a (4, 4) float64 rigid transform, or raise ValueError with the reason."""
     T = np.asarray(pose, dtype=np.float64)

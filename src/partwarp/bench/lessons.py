@@ -12,6 +12,7 @@ a training draw.
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from contextlib import nullcontext
@@ -89,22 +90,33 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
     learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options)
-    bar = tqdm(total=config.demos, desc=f"{config.task}: learning from demonstrations",
-               unit="demo", disable=not progress, file=sys.stderr)
+    task = get_task(config.task)  # a lesson's steps: its category models, demonstration, skills
+    steps = len({task.child, task.parent}) + 1 + len(config.methods)
+    bar = tqdm(total=config.demos * steps, desc=f"{config.task}: learning from demonstrations",
+               unit="step", disable=not progress, file=sys.stderr)
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
     serial = workers == 1 or config.demos == 1
-    lessons = []
-    with bar, (nullcontext() if serial
-               else mp.get_context(method).Pool(min(workers, config.demos))) as pool:
-        made = pool.imap(learn, range(config.demos)) if pool else map(learn, range(config.demos))
+    lessons: list[Lesson] = []
+    with bar, (nullcontext() if serial else mp.get_context(method).Pool(
+            min(workers, config.demos), ignore_interrupts)) as pool:
+        made = (pool.imap(learn, range(config.demos)) if pool
+                else (learn(i, step=bar.update) for i in range(config.demos)))
         for lesson in made:
             lessons.append(lesson)
-            bar.update()
-    return Bench(config, get_task(config.task), tuple(lessons), dict(test_objects or {}))
+            bar.update(steps * len(lessons) - bar.n)  # a lesson from the pool: all its steps
+    return Bench(config, task, tuple(lessons), dict(test_objects or {}))
+
+
+def ignore_interrupts() -> None:
+    """In a pool's worker: leave Ctrl-C to the parent, which stops the pool (else every worker
+    prints a traceback)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]],
-                  trainer: Trainer, train_options: Mapping[str, Any], index: int) -> Lesson:
+                  trainer: Trainer, train_options: Mapping[str, Any], index: int, *,
+                  step: Callable[[], object] = lambda: None) -> Lesson:
+    """Lesson ``index``; ``step()`` after each of its models, its demonstration and each skill."""
     task = get_task(config.task)
     seed = (config.seed, LESSON_STREAM, index)
     rng = np.random.default_rng(seed)
@@ -113,7 +125,10 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
         objects = {c: list(given[c][:config.n_train]) if c in given
                    else get_family(c).sample_many(config.train_dist, config.n_train, seed)
                    for c in (task.child, task.parent)}
-        models = {c: trainer(objs, rng, **train_options) for c, objs in objects.items()}
+        models = {}
+        for category, objs in objects.items():
+            models[category] = trainer(objs, rng, **train_options)
+            step()
         child, parent = _demo_objects(task, objects, config, rng)
         scene = sample_scene(child, parent, rng)
         demo = expert_demonstration(world, task, scene, *observe_scene(world, scene, config, rng))
@@ -121,9 +136,13 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
         if not outcome.success:
             raise RuntimeError(f"demonstration {index}: the expert's placement fails the success "
                                f"check ({outcome.failure}); pick other training objects")
-        skills = {m: learn_skill(demo, models[task.child], models[task.parent], method=m,
-                                 rng=np.random.default_rng([*seed, stream_key(m)]),
-                                 mode=config.pose_mode) for m in config.methods}
+        step()
+        skills = {}
+        for m in config.methods:
+            skills[m] = learn_skill(demo, models[task.child], models[task.parent], method=m,
+                                    rng=np.random.default_rng([*seed, stream_key(m)]),
+                                    mode=config.pose_mode)
+            step()
     return Lesson(index, seed, demo, scene, skills)
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from partwarp.bench.config import TrialResult
-from partwarp.bench.lessons import Bench
+from partwarp.bench.lessons import Bench, ignore_interrupts
 from partwarp.bench.results import open_results, read_results
 from partwarp.bench.trial import run_trial
 from partwarp.sim.world import World
@@ -28,6 +28,11 @@ def _init_worker(bench: Bench) -> None:
 
     _WORKER["limits"] = threadpool_limits(1)  # one core per worker, as many workers as cores
     _WORKER["bench"], _WORKER["world"] = bench, World()
+
+
+def _init_pool_worker(bench: Bench) -> None:
+    ignore_interrupts()
+    _init_worker(bench)
 
 
 def _work(job: tuple[int, tuple[str, ...]]) -> list[TrialResult]:
@@ -78,5 +83,5 @@ def _map(bench: Bench, jobs: list[tuple[int, tuple[str, ...]]],
             _WORKER.pop("limits").restore_original_limits()
         return
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    with mp.get_context(method).Pool(workers, _init_worker, (bench,)) as pool:
+    with mp.get_context(method).Pool(workers, _init_pool_worker, (bench,)) as pool:
         yield from pool.imap_unordered(_work, jobs)

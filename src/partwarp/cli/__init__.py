@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from partwarp import __version__
 from partwarp.conventions import OutputExistsError
@@ -28,12 +29,18 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
     args = build_parser().parse_args(argv)
+    started = time.time()
     try:
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        from partwarp.cli.interrupt import interrupted_line
+
+        print(f"partwarp: {interrupted_line(args, started)}", file=sys.stderr)
+        return 130  # what a shell reports for a command ended by SIGINT
     except OutputExistsError as err:  # the library says what exists; the flag is the CLI's
         print(f"partwarp: error: {err}; pass --force to overwrite", file=sys.stderr)
         return 2
-    except (ValueError, FileExistsError, FileNotFoundError, RuntimeError) as err:
+    except (ValueError, OSError, RuntimeError) as err:  # OSError: e.g. a disk that filled up
         print(f"partwarp: error: {err}", file=sys.stderr)
         return 2
 

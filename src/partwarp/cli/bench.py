@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from partwarp.conventions import OutputExistsError, check_writable
 from partwarp.objects.base import PartObject
+
+if TYPE_CHECKING:
+    from partwarp.bench import BenchConfig
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
@@ -49,32 +55,31 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", type=Path, help="write the summary as JSON")
     parser.add_argument("--report", type=Path, help="write a Markdown report (command, date, "
                         "machine, versions, summary)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.set_defaults(func=_bench)
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --json or "
+                        "--report file (an existing --out file is resumed, not overwritten)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines or bars")
+    parser.set_defaults(func=_bench, kept=_kept)
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from partwarp.bench import BenchConfig, prepare, run_benchmark, summarize, summary_table
+    from partwarp.bench import prepare, run_benchmark, summarize, summary_table
     from partwarp.cache import ModelCache
 
-    if args.workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {args.workers}")
-    if args.demos < 1 or args.demos > args.trials:
-        raise ValueError(f"--demos must be between 1 and --trials ({args.trials}), got "
-                         f"{args.demos}")
+    config = _config(args)
+    for path in (args.out, args.json, args.report):
+        if path is not None:
+            check_writable(path)
+    for path in (args.json, args.report):
+        if path is not None and path.exists() and not args.force:
+            raise OutputExistsError(f"{path} exists")
+    if args.out is not None and args.out.exists():
+        _say(args, _resuming(args.out, config))
     train, test = (_load_all(specs, args.up, args.scale)
                    for specs in (args.train_objects, args.test_objects))
-    width, _, height = args.resolution.partition("x")
-    config = BenchConfig(
-        args.task, tuple(m.strip() for m in args.methods.split(",") if m.strip()), args.trials,
-        args.seed, args.test_dist, args.train_dist, args.pose, args.n_train,
-        resolution=(int(width), int(height)), depth_noise_m=args.depth_noise, drop=args.drop,
-        viewpoints=not args.no_viewpoints, oracle=not args.no_oracle,
-        objects={f"{k}/{side}": v for side, specs in (("train", args.train_objects),
-                                                      ("test", args.test_objects))
-                 for k, v in (_split(s) for s in specs)}, demos=args.demos)
-    bench = prepare(config, train, test, trainer=ModelCache().train, workers=args.workers,
-                    progress=not args.quiet)
+    # lessons learned in a pool would print over each other: their models train quietly
+    serial = args.workers == 1 or config.demos == 1
+    bench = prepare(config, train, test, workers=args.workers, progress=not args.quiet,
+                    trainer=ModelCache(progress=serial and not args.quiet).train)
     results = run_benchmark(bench, args.out, args.workers, progress=not args.quiet)
     summaries = summarize(results, config.rows)
     decisions = {lesson.index: lesson.decisions() for lesson in bench.lessons}
@@ -92,6 +97,51 @@ def _bench(args: argparse.Namespace) -> int:
         args.report.parent.mkdir(parents=True, exist_ok=True)
         args.report.write_text(report_markdown(config, results, command_line(), decisions))
     return 0
+
+
+def _config(args: argparse.Namespace) -> BenchConfig:
+    """The run's config from the arguments, every one checked (before any file or work)."""
+    from partwarp.bench import BenchConfig
+
+    if args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    if args.demos < 1 or args.demos > args.trials:
+        raise ValueError(f"--demos must be between 1 and --trials ({args.trials}), got "
+                         f"{args.demos}")
+    width, x, height = args.resolution.partition("x")
+    if not (x and width.isdigit() and height.isdigit()):
+        raise ValueError(f"--resolution takes WIDTHxHEIGHT in pixels, got {args.resolution!r}")
+    return BenchConfig(
+        args.task, tuple(m.strip() for m in args.methods.split(",") if m.strip()), args.trials,
+        args.seed, args.test_dist, args.train_dist, args.pose, args.n_train,
+        resolution=(int(width), int(height)), depth_noise_m=args.depth_noise, drop=args.drop,
+        viewpoints=not args.no_viewpoints, oracle=not args.no_oracle,
+        objects={f"{k}/{side}": v for side, specs in (("train", args.train_objects),
+                                                      ("test", args.test_objects))
+                 for k, v in (_split(s) for s in specs)}, demos=args.demos)
+
+
+def _resuming(out: Path, config: BenchConfig) -> str:
+    """What an existing results file holds (refused now if it is another run's)."""
+    from partwarp.bench import read_results
+
+    done = {(r.trial, r.method) for r in read_results(out, config)}
+    finished = sum(all((i, m) in done for m in config.rows) for i in range(config.trials))
+    return f"resuming {out}: {finished} of {config.trials} trials already done"
+
+
+def _kept(args: argparse.Namespace) -> str:
+    """What Ctrl-C leaves: the results file holds every finished trial."""
+    if args.out is None:
+        return "no trial results were kept (with --out FILE they are, and a rerun resumes)"
+    if not args.out.exists():
+        return f"no trial had finished; {args.out} was not written"
+    return f"{args.out} holds the trials finished so far; run the same command to resume"
+
+
+def _say(args: argparse.Namespace, line: str) -> None:
+    if not args.quiet:
+        print(line, file=sys.stderr, flush=True)
 
 
 def _split(spec: str) -> tuple[str, str]:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from partwarp.category import WHOLE
+from partwarp.conventions import check_writable
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
@@ -50,6 +51,7 @@ def _check_free(paths: list[Path], force: bool) -> None:
 def _train(args: argparse.Namespace) -> int:
     from partwarp.category import train_category
 
+    check_writable(args.out, folder=True)
     if args.examples is not None:
         objects, source = _load_examples(args.examples), str(args.examples)
     else:
@@ -88,10 +90,12 @@ def _load_examples(folder: Path) -> list:
 
 def _fit(args: argparse.Namespace) -> int:
     from partwarp.clouds import load_cloud, save_cloud
+    from partwarp.geometry import check_cloud
     from partwarp.warp import ShapeModel, fit_shape
 
+    check_writable(args.out)  # its folder holds the other outputs too
     model = ShapeModel.load(args.model)
-    cloud = load_cloud(args.cloud)
+    cloud = check_cloud(load_cloud(args.cloud), str(args.cloud))  # named by its file
     stem = args.out.with_suffix("")
     outputs = {"json": args.out, "npy": Path(f"{stem}.points.npy"),
                "ply": Path(f"{stem}.points.ply")}

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from partwarp.conventions import check_writable
 from partwarp.objects import FAMILIES, get_family
 from partwarp.objects.base import PartObject
 
@@ -85,6 +86,7 @@ def _sample(args: argparse.Namespace) -> int:
     if args.n <= 0:
         raise ValueError(f"--n must be positive, got {args.n}")
     family.check_dist(args.dist)
+    check_writable(args.out, folder=True)
     args.out.mkdir(parents=True, exist_ok=True)
     targets = [args.out / f"{family.name}_{i:03d}" for i in range(args.n)]
     taken = [t for t in targets if t.exists() and any(t.iterdir())]
@@ -104,6 +106,7 @@ def _import(args: argparse.Namespace) -> int:
 
     if not args.source.exists():
         raise FileNotFoundError(f"{args.source} does not exist")
+    check_writable(args.out, folder=True)
     options = {"up": args.up, "scale": args.scale, "collision": not args.no_collision}
     if args.source.is_dir():
         obj = load_part_folder(args.source, category=args.category, **options)
@@ -124,6 +127,7 @@ def _show(args: argparse.Namespace) -> int:
     suffix = args.out.suffix.lower()
     if suffix not in (".png", ".html"):
         raise ValueError(f"--out must end in .png or .html, got {args.out.name!r}")
+    check_writable(args.out)
     if args.out.exists() and not args.force:
         raise FileExistsError(f"{args.out} exists; pass --force to overwrite it")
     objects: list[PartObject] = []

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from partwarp.conventions import check_writable
+
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
     from partwarp.tasks import TASKS
@@ -78,6 +80,7 @@ def _camera(text: str) -> tuple[float, float, float]:
 
 
 def _refuse_existing(path: Path, force: bool) -> None:
+    check_writable(path)
     if path.exists() and not force:
         raise FileExistsError(f"{path} exists; pass --force to overwrite it")
 
