@@ -76,3 +76,39 @@ def test_families_lists_every_family_with_ranges(capsys):
     text = capsys.readouterr().out
     for name in ("mug", "rack", "bowl", "teapot", "watering_can", "handle_reach", "narrow"):
         assert name in text
+
+
+def test_observe_writes_what_the_benchmarks_cameras_see_of_objects_on_the_table(tmp_path,
+                                                                               capsys):
+    from partwarp.clouds import load_cloud
+    from partwarp.sim.world import TABLE_Z
+
+    out = tmp_path / "clouds"
+    assert main(["objects", "observe", "mug", "rack", "--seed", "1", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    clouds = {f"{p.parent.name}/{p.stem}": load_cloud(p) for p in sorted(out.glob("*/*.ply"))}
+    assert set(clouds) == {"mug/cup", "mug/handle", "rack/trunk", "rack/branch"}
+    mug = np.concatenate([clouds["mug/cup"], clouds["mug/handle"]])
+    rack = np.concatenate([clouds["rack/trunk"], clouds["rack/branch"]])
+    assert mug[:, 1].max() < -0.1 < 0.0 < rack[:, 1].min()  # where the benchmark's scenes put them
+    assert np.mean(mug[:, 2] < TABLE_Z + 0.001) < 0.01  # on the table: its underside is unseen
+    cameras = (out / "cameras.txt").read_text().split()
+    assert len(cameras) == 4 and " ".join(f"--camera {c}" for c in cameras) in printed
+    pytest.importorskip("pybullet")
+    from partwarp.sim.cameras import rndf_cameras
+
+    seen = np.array([[float(v) for v in c.split(",")] for c in cameras])
+    assert np.allclose(seen, [c.position for c in rndf_cameras()], atol=0.001)
+
+    assert main(["objects", "observe", "mug", "--out", str(out)]) == 2  # mug/ exists
+    assert "pass --force" in capsys.readouterr().err
+    assert main(["objects", "observe", "mug", "--format", "npy", "--out", str(out),
+                 "--force"]) == 0
+    assert load_cloud(out / "mug" / "handle.npy").shape[1] == 3
+
+
+@pytest.mark.parametrize("families", [["mug", "rack", "bowl"], ["mug", "mug"]])
+def test_observe_takes_one_or_two_different_families(tmp_path, capsys, families):
+    assert main(["objects", "observe", *families, "--out", str(tmp_path / "x")]) == 2
+    assert "one or two different families" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 from scipy.ndimage import minimum_filter
 
 from partwarp.conventions import RandomLike, as_generator
@@ -105,14 +106,17 @@ def observe_objects(objects: Sequence[PartObject], rng: RandomLike = 0, *,
                     distance: float = RNDF_DISTANCE_M,
                     elevation_deg: float = RNDF_ELEVATION_DEG,
                     yaws_deg: Sequence[float] = RNDF_YAWS_DEG, max_points: int | None = 600,
-                    depth_noise_m: float = 0.001) -> list[Observation]:
+                    depth_noise_m: float = 0.001,
+                    focus: ArrayLike | None = None) -> list[Observation]:
     """What cameras around the posed ``objects`` (world frame) see of each, fused over the
-    cameras (the objects hide each other where they do). The cameras look at the centre of the
-    objects' bounding boxes from ``distance`` m at ``elevation_deg``, one per PyBullet yaw in
-    ``yaws_deg`` (the simulator's R-NDF layout by default)."""
+    cameras (the objects hide each other where they do). The cameras look at ``focus`` (world,
+    m; default the centre of the objects' bounding boxes) from ``distance`` m at
+    ``elevation_deg``, one per PyBullet yaw in ``yaws_deg`` (the simulator's R-NDF layout by
+    default)."""
     rng = as_generator(rng)
     meshes = {f"{i}/{n}": p.mesh for i, obj in enumerate(objects) for n, p in obj.parts.items()}
-    focus = np.mean([obj.mesh().bounds.mean(axis=0) for obj in objects], axis=0)
+    if focus is None:
+        focus = np.mean([obj.mesh().bounds.mean(axis=0) for obj in objects], axis=0)
     cameras = [orbit_camera(focus, distance, yaw_to_azimuth(yaw), elevation_deg)
                for yaw in yaws_deg]
     views = [observe(meshes, c, rng, depth_noise_m=depth_noise_m, max_points=max_points)

@@ -28,6 +28,7 @@ import numpy as np
 
 from partwarp.geometry import make_pose
 from partwarp.objects.base import PartObject
+from partwarp.sim import load_pybullet
 from partwarp.sim.world import World
 from partwarp.tasks import Scene, Task
 
@@ -86,8 +87,7 @@ def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarra
 
 def _released(world: World, obj: PartObject, pose: np.ndarray, body: int) -> int:
     """Swap the static parent used for the clipping check for a free one at the same pose."""
-    import pybullet as pb
-
+    pb = load_pybullet()
     pb.removeBody(body, physicsClientId=world.client)
     return world.spawn(obj, pose).body_id
 

@@ -4,6 +4,7 @@ demonstration, and their Markdown tables."""
 from __future__ import annotations
 
 import math
+import textwrap
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -82,6 +83,21 @@ def summary_table(summaries: Sequence[MethodSummary]) -> str:
                      f"{_num(s.rate_solvable)} | {_num(s.paper_rate)} | "
                      f"{_num(s.median_offset_m, 1000, '.1f')} | "
                      f"{_num(s.median_transfer_s, fmt='.2f')} | {failures} |")
+    return "\n".join(lines)
+
+
+def short_table(summaries: Sequence[MethodSummary], width: int = 80) -> str:
+    """A plain-text table of the summaries for a terminal ``width`` characters wide: success,
+    median offset and transfer time, and the failures (wrapped to fit)."""
+    name = max([6, *(len(s.method) for s in summaries)])
+    lines = [f"{'method':<{name}} trials {'success':<14} offset mm transfer s  failures"]
+    for s in summaries:
+        cells = (f"{s.method:<{name}} {s.trials:>6} {s.rate:.3f} +- {s.standard_error:.3f} "
+                 f"{_num(s.median_offset_m, 1000, '.1f'):>9} "
+                 f"{_num(s.median_transfer_s, fmt='.2f'):>10}  ")
+        failures = ", ".join(f"{k} {v}" for k, v in s.failures.items()) or "-"
+        wrapped = textwrap.wrap(failures, max(width - len(cells), 20))
+        lines += [cells + wrapped[0], *(" " * len(cells) + more for more in wrapped[1:])]
     return "\n".join(lines)
 
 

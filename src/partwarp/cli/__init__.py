@@ -11,8 +11,9 @@ from partwarp.conventions import OutputExistsError
 
 def build_parser() -> argparse.ArgumentParser:
     from partwarp.cli import bench, demo, models, objects, skill
+    from partwarp.cli.options import Parser
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="partwarp",
         description="One-shot, cross-geometry skill transfer by part decomposition.")
     parser.add_argument("--version", action="version", version=f"partwarp {__version__}")

@@ -7,6 +7,7 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
+from partwarp.cli.options import add_seed_option
 from partwarp.objects.base import PartObject
 
 
@@ -15,19 +16,25 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     from partwarp.tasks import TASKS
 
     parser = groups.add_parser("bench", help="simulated benchmark: methods on identical trials")
-    parser.add_argument("--task", choices=sorted(TASKS), required=True)
+    parser.add_argument("--task", choices=sorted(TASKS), required=True, help="the task")
     parser.add_argument("--methods", default="psw,iw", help="comma-separated (default psw,iw)")
-    parser.add_argument("--trials", type=int, default=300)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--trials", type=int, default=300,
+                        help="trials per method, each a new object pair and scene "
+                        "(default %(default)s)")
+    add_seed_option(parser, "the objects, the demonstrations, the scenes and the fits")
     parser.add_argument("--demos", type=int, default=1,
                         help="independent demonstrations, each with its own training objects "
                              "and scene; the trials are split evenly among them (default 1)")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
-    parser.add_argument("--test-dist", default="wide", help="built-in test distribution")
-    parser.add_argument("--train-dist", default="train", help="built-in training distribution")
+    parser.add_argument("--test-dist", default="wide", help="built-in test distribution "
+                        "(default %(default)s)")
+    parser.add_argument("--train-dist", default="train", help="built-in training distribution "
+                        "(default %(default)s)")
     parser.add_argument("--pose", choices=("upright", "any"), default="upright",
-                        help="child start pose: upright, or tilted up to 60 degrees and held")
-    parser.add_argument("--n-train", type=int, default=5, help="training objects per category")
+                        help="child start pose: upright, or tilted up to 60 degrees and held "
+                        "(default %(default)s)")
+    parser.add_argument("--n-train", type=int, default=5, help="training objects per category "
+                        "(default %(default)s)")
     parser.add_argument("--train-objects", action="append", default=[], metavar="CATEGORY=DIR",
                         help="train on the meshes in DIR (one folder per object with a mesh "
                         "per part, or single meshes split by the category's segmenter)")
@@ -35,11 +42,14 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                         help="draw test objects from DIR (same layout)")
     parser.add_argument("--up", default="z", help="up axis of the given meshes (default z)")
     parser.add_argument("--scale", type=float, default=1.0,
-                        help="factor from the given meshes' units to metres")
+                        help="factor from the given meshes' units to metres "
+                        "(default %(default)s)")
     parser.add_argument("--resolution", default="x".join(map(str, DEFAULT_RESOLUTION)),
-                        help="camera image WIDTHxHEIGHT")
-    parser.add_argument("--depth-noise", type=float, default=0.0, help="depth noise std (m)")
-    parser.add_argument("--drop", type=float, default=0.0, help="fraction of points dropped")
+                        help="camera image WIDTHxHEIGHT (default %(default)s)")
+    parser.add_argument("--depth-noise", type=float, default=0.0, help="depth noise std "
+                        "(m, default %(default)s)")
+    parser.add_argument("--drop", type=float, default=0.0, help="fraction of points dropped "
+                        "(default %(default)s)")
     parser.add_argument("--no-viewpoints", action="store_true",
                         help="do not give the methods the cameras' positions (no free-space "
                              "term in the fits)")

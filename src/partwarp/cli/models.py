@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from partwarp.category import WHOLE
+from partwarp.cli.options import add_seed_option
+from partwarp.conventions import MODES
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
@@ -22,7 +24,7 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     source.add_argument("--examples", type=Path, help="folder of object folders, each holding "
                         "one mesh per part named <part>.obj|ply|stl|glb")
     train.add_argument("--n", type=int, default=5, help="built-in objects to train on (default 5)")
-    train.add_argument("--seed", type=int, default=0)
+    add_seed_option(train, "the built-in objects and the training")
     train.add_argument("--components", type=int, default=None,
                        help="PCA components (default: examples - 1, at most 8)")
     train.add_argument("--out", type=Path, required=True, help="output folder")
@@ -32,8 +34,10 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     fit = sub.add_parser("fit", help="fit a model to a point cloud (.npy, .ply, .pcd)")
     fit.add_argument("model", type=Path, help="a model file written by 'models train'")
     fit.add_argument("--cloud", type=Path, required=True, help="observed points, world frame")
-    fit.add_argument("--mode", choices=("upright", "any"), default="upright")
-    fit.add_argument("--seed", type=int, default=0)
+    fit.add_argument("--mode", choices=MODES, default="upright",
+                     help="upright: the object stands on the table (turns about world z only); "
+                     "any: any orientation (default %(default)s)")
+    add_seed_option(fit, "the fit")
     fit.add_argument("--out", type=Path, required=True,
                      help="fit JSON; the reconstruction goes next to it as <stem>.points.npy, "
                      "<stem>.points.ply and <stem>.mesh.obj")

@@ -6,12 +6,18 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
+from partwarp.cli.options import add_seed_option
+from partwarp.clouds import CLOUD_EXTENSIONS
+from partwarp.conventions import OutputExistsError
 from partwarp.objects import FAMILIES, get_family
 from partwarp.objects.base import PartObject
 
 _UP_AXES = ("x", "y", "z", "-x", "-y", "-z")
+_DIST_HELP = ("the family's parameter distribution: train, wide (racks also: narrow; "
+              "'partwarp objects families' lists their ranges; default %(default)s)")
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
@@ -25,9 +31,8 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     sample = sub.add_parser("sample", help="write built-in procedural objects to a folder")
     sample.add_argument("family", help=f"one of {', '.join(FAMILIES)}")
     sample.add_argument("--n", type=int, default=5, help="number of objects (default 5)")
-    sample.add_argument("--dist", default="train", help="parameter distribution: train, wide "
-                        "(racks also: narrow)")
-    sample.add_argument("--seed", type=int, default=0)
+    sample.add_argument("--dist", default="train", help=_DIST_HELP)
+    add_seed_option(sample, "the objects")
     sample.add_argument("--out", type=Path, required=True, help="output folder")
     sample.add_argument("--force", action="store_true", help="overwrite existing objects")
     sample.set_defaults(func=_sample)
@@ -37,19 +42,35 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     imp.add_argument("source", type=Path, help="mesh file, or folder with <part>.obj|ply|stl|glb")
     imp.add_argument("--category", required=True, help="object category, e.g. mug or rack")
     imp.add_argument("--up", default="z", choices=_UP_AXES,
-                     help="the source's up axis (ShapeNet meshes are y-up)")
-    imp.add_argument("--scale", type=float, default=1.0, help="factor that converts to metres")
+                     help="the source's up axis (ShapeNet meshes are y-up; default %(default)s)")
+    imp.add_argument("--scale", type=float, default=1.0, help="factor that converts to metres "
+                     "(default %(default)s)")
     imp.add_argument("--no-collision", action="store_true",
                      help="skip the convex decomposition of collision pieces")
     imp.add_argument("--out", type=Path, required=True, help="output folder")
     imp.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     imp.set_defaults(func=_import)
 
+    seen = sub.add_parser("observe", help="write what the benchmark's four cameras see of "
+                          "built-in objects on the table: a segmented partial cloud (a file per "
+                          "part) of each, and the cameras' positions")
+    seen.add_argument("families", nargs="+", metavar="FAMILY",
+                      help="one or two families, e.g. mug rack: the first stands where a "
+                      "task's child starts, the second where its parent stands")
+    seen.add_argument("--dist", default="train", help=_DIST_HELP)
+    add_seed_option(seen, "the objects, their poses and the clouds")
+    seen.add_argument("--format", choices=[e[1:] for e in CLOUD_EXTENSIONS], default="ply",
+                      help="cloud file format (default %(default)s)")
+    seen.add_argument("--out", type=Path, required=True,
+                      help="output folder: FAMILY/PART.FORMAT per part, and cameras.txt")
+    seen.add_argument("--force", action="store_true", help="overwrite existing clouds")
+    seen.set_defaults(func=_observe)
+
     show = sub.add_parser("show", help="render objects with their parts coloured")
     show.add_argument("sources", nargs="+", help="family names (sampled) and/or object folders")
     show.add_argument("--n", type=int, default=6, help="objects per family name (default 6)")
-    show.add_argument("--dist", default="wide")
-    show.add_argument("--seed", type=int, default=0)
+    show.add_argument("--dist", default="wide", help=f"for family names: {_DIST_HELP}")
+    add_seed_option(show, "the objects of family names")
     show.add_argument("--out", type=Path, required=True, help="a .png picture or .html view")
     show.add_argument("--force", action="store_true", help="overwrite an existing picture")
     show.set_defaults(func=_show)
@@ -114,6 +135,43 @@ def _import(args: argparse.Namespace) -> int:
         print(f"  {name}: {len(part.mesh.faces)} faces, watertight={part.mesh.is_watertight}, "
               f"{len(part.pieces)} collision pieces")
     print(f"wrote {obj.category} with parts {', '.join(obj.part_names)} to {args.out}")
+    return 0
+
+
+def _observe(args: argparse.Namespace) -> int:
+    from partwarp.clouds import save_cloud
+    from partwarp.observe import observe_objects
+    from partwarp.sim.cameras import FOCUS
+    from partwarp.tasks import sample_scene
+
+    if len(args.families) > 2 or len(set(args.families)) < len(args.families):
+        raise ValueError(f"objects observe takes one or two different families, got "
+                         f"{' '.join(args.families)}")
+    families = [get_family(name) for name in args.families]
+    for family in families:
+        family.check_dist(args.dist)
+    targets = [args.out / name for name in args.families] + [args.out / "cameras.txt"]
+    taken = [t for t in targets if t.exists()]
+    if taken and not args.force:
+        raise OutputExistsError(f"{taken[0]} exists")
+    rng = np.random.default_rng(args.seed)
+    objects = [family.sample(args.dist, rng) for family in families]
+    scene = sample_scene(objects[0], objects[-1], rng)  # one object: where a child starts
+    poses = (scene.child_pose, scene.parent_pose)[:len(objects)]
+    posed = [obj.transformed(pose) for obj, pose in zip(objects, poses, strict=True)]
+    # the benchmark's cameras look at a fixed point over the table, whatever stands there
+    seen = observe_objects(posed, rng, focus=FOCUS)
+    for name, observation in zip(args.families, seen, strict=True):
+        (args.out / name).mkdir(parents=True, exist_ok=True)
+        files = []
+        for part, cloud in observation.clouds.items():
+            save_cloud(args.out / name / f"{part}.{args.format}", cloud)
+            files.append(f"{part}.{args.format} ({len(cloud)} points)")
+        print(f"wrote {args.out / name}: {', '.join(files)}")
+    cameras = [",".join(f"{v:.3f}" for v in xyz) for xyz in seen[0].viewpoints]
+    (args.out / "cameras.txt").write_text("\n".join(cameras) + "\n")
+    print(f"wrote {args.out / 'cameras.txt'}, the cameras' positions (world, m); pass them to "
+          f"'skill transfer' as\n  " + " ".join(f"--camera {c}" for c in cameras))
     return 0
 
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from partwarp.cli.options import add_seed_option
+
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
     from partwarp.tasks import TASKS
@@ -17,8 +19,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     sub = parser.add_subparsers(dest="command", required=True, metavar="ACTION")
 
     demo = sub.add_parser("demo", help="write a scripted demonstration on built-in objects")
-    demo.add_argument("--task", choices=sorted(TASKS), default="mug-on-rack")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--task", choices=sorted(TASKS), default="mug-on-rack",
+                      help="the task to demonstrate (default %(default)s)")
+    add_seed_option(demo, "the objects, their scene and the clouds")
     demo.add_argument("--seen", action="store_true",
                       help="store what four cameras around the scene see (partial clouds, "
                       "R-NDF layout) with their positions, not complete surface samples: learn "
@@ -38,7 +41,7 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     learn.add_argument("--child-category", help="child category of an R-NDF file (e.g. mug)")
     learn.add_argument("--parent-category", help="parent category of an R-NDF file (e.g. rack)")
     _add_camera_option(learn, "the demonstration's clouds (overrides those its file holds)")
-    learn.add_argument("--seed", type=int, default=0)
+    add_seed_option(learn, "the fits")
     learn.add_argument("--out", type=Path, required=True, help="skill .npz")
     learn.add_argument("--force", action="store_true", help="overwrite an existing file")
     learn.set_defaults(func=_learn)
@@ -53,7 +56,7 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     move.add_argument("--models", type=Path, help="category models folder (default: the one "
                       "the skill was learned with)")
     _add_camera_option(move, "the clouds")
-    move.add_argument("--seed", type=int, default=0)
+    add_seed_option(move, "the fits")
     move.add_argument("--out", type=Path, required=True, help="placement JSON")
     move.add_argument("--force", action="store_true", help="overwrite an existing file")
     move.set_defaults(func=_transfer)

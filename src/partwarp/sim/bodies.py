@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import invert_pose, make_pose
 from partwarp.objects.base import PartObject
+from partwarp.sim import load_pybullet
 
 DENSITY = 800.0  # kg/m^3, roughly ceramic-filled plastic; only sets masses and inertias
 
@@ -30,8 +31,7 @@ class SimBody:
 
     def pose(self, client: int) -> np.ndarray:
         """(4, 4) current object -> world pose (PyBullet reports the base's inertial frame)."""
-        import pybullet as pb
-
+        pb = load_pybullet()
         position, orientation = pb.getBasePositionAndOrientation(self.body_id,
                                                                  physicsClientId=client)
         com = make_pose(Rotation.from_quat(orientation), position)
@@ -39,16 +39,14 @@ class SimBody:
 
     def set_pose(self, client: int, pose: np.ndarray) -> None:
         """Teleport the body to object -> world ``pose`` (4, 4)."""
-        import pybullet as pb
-
+        pb = load_pybullet()
         position, orientation = pose_to_pybullet(pose @ self._inertial(client))
         pb.resetBasePositionAndOrientation(self.body_id, position, orientation,
                                            physicsClientId=client)
 
     def _inertial(self, client: int) -> np.ndarray:
         """(4, 4) the base's inertial frame in the object frame."""
-        import pybullet as pb
-
+        pb = load_pybullet()
         position, orientation = pb.getDynamicsInfo(self.body_id, -1, physicsClientId=client)[3:5]
         return make_pose(Rotation.from_quat(orientation), position)
 
@@ -64,8 +62,7 @@ def spawn_object(client: int, obj: PartObject, pose: np.ndarray | None = None,
 
     ``fixed`` makes the body static (mass 0). Otherwise masses follow the pieces' volumes.
     """
-    import pybullet as pb
-
+    pb = load_pybullet()
     pieces = [(name, piece) for name, part in obj.parts.items() for piece in part.pieces]
     shapes = [pb.createCollisionShape(pb.GEOM_MESH, vertices=piece.vertices.tolist(),
                                       physicsClientId=client) for _, piece in pieces]
@@ -101,8 +98,7 @@ def spawn_object(client: int, obj: PartObject, pose: np.ndarray | None = None,
 
 
 def _visual_shape(client: int, mesh: trimesh.Trimesh) -> int:
-    import pybullet as pb
-
+    pb = load_pybullet()
     return pb.createVisualShape(pb.GEOM_MESH, vertices=mesh.vertices.tolist(),
                                 indices=mesh.faces.reshape(-1).tolist(),
                                 physicsClientId=client)

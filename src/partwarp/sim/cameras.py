@@ -24,6 +24,7 @@ from partwarp.observation import (
     Camera,
     Observation,
 )
+from partwarp.sim import load_pybullet
 from partwarp.sim.bodies import SimBody
 from partwarp.sim.world import TABLE_EXTENT, TABLE_Z, World
 
@@ -38,8 +39,7 @@ _LINK_SHIFT = 24  # PyBullet packs (link index + 1) into the segmentation value'
 def rndf_cameras(resolution: tuple[int, int] = DEFAULT_RESOLUTION,
                  focus: Sequence[float] = FOCUS) -> list[Camera]:
     """The four cameras of the R-NDF protocol looking at ``focus`` (world, m)."""
-    import pybullet as pb
-
+    pb = load_pybullet()
     width, height = resolution
     return [Camera.from_view_matrix(
         _matrix(pb.computeViewMatrixFromYawPitchRoll(list(focus), RNDF_DISTANCE_M, yaw,
@@ -49,8 +49,7 @@ def rndf_cameras(resolution: tuple[int, int] = DEFAULT_RESOLUTION,
 
 def projection_matrix(camera: Camera) -> np.ndarray:
     """(4, 4) OpenGL projection of ``camera`` with the renderer's near and far planes."""
-    import pybullet as pb
-
+    pb = load_pybullet()
     return _matrix(pb.computeProjectionMatrixFOV(camera.fov_deg, camera.width / camera.height,
                                                  NEAR_M, FAR_M))
 
@@ -65,8 +64,7 @@ def render(world: World, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
 
     Pixels that see nothing have ``seg`` -1 (their points lie on the far plane).
     """
-    import pybullet as pb
-
+    pb = load_pybullet()
     view, projection = camera.view_matrix(), projection_matrix(camera)
     _, _, _, depth, seg = pb.getCameraImage(
         camera.width, camera.height, view.T.reshape(-1).tolist(),

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from partwarp.objects.base import PartObject
+from partwarp.sim import load_pybullet
 from partwarp.sim.bodies import SimBody, spawn_object
 
 TABLE_Z = 1.2
@@ -35,8 +36,7 @@ class World:
     """One PyBullet client: floor, optional table and the objects spawned since the last reset."""
 
     def __init__(self) -> None:
-        import pybullet as pb
-
+        pb = load_pybullet()
         self._pb = pb
         self.client = pb.connect(pb.DIRECT)
         self.floor = self.table = -1
