@@ -22,12 +22,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from partwarp.geometry import make_pose
 from partwarp.objects.base import PartObject
+from partwarp.sim.bodies import SimBody
 from partwarp.sim.world import World
 from partwarp.tasks import Scene, Task
 
@@ -40,17 +41,25 @@ FAILURES = ("clipping", "fell_off", "touches_table", "touches_floor", "stuck_ups
 PAPER_FAILURES = ("contact_force", *FAILURES[1:])  # clipping as the paper measures it
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Outcome:
     """Result of :func:`check_placement`: ``failure`` names the first check that failed
     (one of ``FAILURES``) or is None; ``paper_failure`` the same with clipping judged by the
-    normal force alone (one of ``PAPER_FAILURES``); the measured penetration and force."""
+    normal force alone (one of ``PAPER_FAILURES``); the measured penetration and force.
+    For pictures: ``penetrations`` (k, 4), each penetrating contact of the child at the placed
+    pose (world point on the child, depth in m; the deepest is ``penetration_m``);
+    ``rest_pose`` (4, 4), the child's object -> world pose where stage 2 left it (after the hold,
+    or after the one step when the force ended the check), and ``parent_rest_pose`` the
+    parent's (None when the task holds the parent fixed)."""
 
     success: bool
     failure: str | None
     penetration_m: float
     normal_force_n: float
     paper_failure: str | None
+    penetrations: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    rest_pose: np.ndarray | None = None
+    parent_rest_pose: np.ndarray | None = None
 
 
 def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarray) -> Outcome:
@@ -61,16 +70,22 @@ def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarra
     """
     child_pose = placement @ scene.child_pose
     world.reset()
-    parent = world.spawn(scene.parent, scene.parent_pose, fixed=True).body_id
-    child = world.spawn(scene.child, child_pose).body_id
+    held = world.spawn(scene.parent, scene.parent_pose, fixed=True)
+    body = world.spawn(scene.child, child_pose)
+    child = body.body_id
     depth = world.penetration(child)
-    if not task.parent_fixed:
-        parent = _released(world, scene.parent, scene.parent_pose, parent)
+    penetrations = np.array([[*c.position, -c.distance] for c in world.contacts(child)
+                             if c.distance < 0]).reshape(-1, 4)
+    free = None if task.parent_fixed else _released(world, scene.parent, scene.parent_pose,
+                                                    held.body_id)
+    parent = (held if free is None else free).body_id
     world.step(1)
     force = sum(c.normal_force for c in world.contacts(child))
     if force > MAX_NORMAL_FORCE_N:
-        return Outcome(False, "clipping", depth, force, "contact_force")
+        return Outcome(False, "clipping", depth, force, "contact_force", penetrations,
+                       *_poses(world, body, free))
     world.step(HOLD_STEPS - 1)
+    rest = _poses(world, body, free)
     failure = None
     if not _touches(world, child, parent):
         failure = "fell_off"
@@ -81,15 +96,21 @@ def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarra
     if failure is None and _stays_upside_down(world, scene, child_pose):
         failure = "stuck_upside_down"
     ours = "clipping" if depth > MAX_PENETRATION_M else failure
-    return Outcome(ours is None, ours, depth, force, failure)
+    return Outcome(ours is None, ours, depth, force, failure, penetrations, *rest)
 
 
-def _released(world: World, obj: PartObject, pose: np.ndarray, body: int) -> int:
+def _released(world: World, obj: PartObject, pose: np.ndarray, body: int) -> SimBody:
     """Swap the static parent used for the clipping check for a free one at the same pose."""
     import pybullet as pb
 
     pb.removeBody(body, physicsClientId=world.client)
-    return world.spawn(obj, pose).body_id
+    return world.spawn(obj, pose)
+
+
+def _poses(world: World, child: SimBody, parent: SimBody | None
+           ) -> tuple[np.ndarray, np.ndarray | None]:
+    """The child's and the free parent's (if any) current object -> world poses."""
+    return child.pose(world.client), None if parent is None else parent.pose(world.client)
 
 
 def _touches(world: World, a: int, b: int) -> bool:

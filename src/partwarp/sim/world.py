@@ -24,11 +24,13 @@ GRAVITY = -9.81
 
 @dataclass(frozen=True)
 class Contact:
-    """One contact point of body ``a`` with body ``b``: ``distance`` < 0 is penetration (m)."""
+    """One contact point of body ``a`` with body ``b``: ``distance`` < 0 is penetration (m);
+    ``position``: the point on ``a``, world frame."""
 
     b: int
     distance: float
     normal_force: float
+    position: tuple[float, float, float]
 
 
 class World:
@@ -72,7 +74,7 @@ class World:
         :meth:`detect`; includes near-contacts up to PyBullet's contact threshold."""
         kwargs = {} if other is None else {"bodyB": other}
         points = self._pb.getContactPoints(bodyA=body, physicsClientId=self.client, **kwargs)
-        return [Contact(p[2], p[8], p[9]) for p in points]
+        return [Contact(p[2], p[8], p[9], p[5]) for p in points]
 
     def detect(self) -> None:
         """Find contacts at the current poses without stepping (normal forces stay zero)."""
