@@ -1,16 +1,19 @@
 """``partwarp demo``: a small demo writes an offline HTML report and a PNG overview whose tables
 hold the returned summaries; a second run reads its models from the cache and gives the same
-results; bad arguments fail before any training; the report renders in a headless browser."""
+results; bad arguments fail before any training; every panel is its own 3D view; the report
+explains its terms; it renders in a headless browser at 1400 and 800 px, nothing blank or cut
+off."""
 
 from __future__ import annotations
 
+import html
+import json
 import re
-import shutil
-import subprocess
 import time
 
 import numpy as np
 import pytest
+from headless import BROWSER, NO_BROWSER, coloured_fraction, render
 
 from partwarp.cli import main
 
@@ -42,9 +45,41 @@ def test_a_small_demo_writes_an_offline_report_and_an_overview(demo):
         re.findall(r"<script[^>]*>", page))
     assert page.count("window.PlotlyConfig") == 1  # the plotly library, embedded once
     assert len(page) < 15e6
-    # one 3D view of the demonstration and one per trial
-    assert page.count('class="plotly-graph-div"') == 2
+    tags = re.findall(r"<(?:script|link|img|iframe)\b[^>]*>", page)
+    assert not [t for t in tags if re.search(r"(src|href)=[\"']?(https?:)?//", t)]  # no fetch
     assert "PSW" in page and "IW" in page and "expert (oracle)" in page
+
+
+def test_every_panel_is_its_own_3d_view(demo):
+    result, _, _ = demo
+    page = result.report.read_text()
+    # the demonstration's 3 panels; per trial 3 fits, 3 planned placements, 3 after physics
+    figures = re.findall(r'<div class="plot"><script type="application/json">(.*?)</script>',
+                         page, re.S)
+    assert len(figures) == 3 + 9 * result.config.trials
+    layouts = [json.loads(f)["layout"] for f in figures]
+    assert all("scene" in lay and not any(k.startswith("scene") and k != "scene" for k in lay)
+               for lay in layouts)  # one scene, one camera each: each view turns on its own
+    assert page.count("after physics: ") == len(result.config.rows) * result.config.trials
+    assert page.count('class="grid" style="--columns:3"') == 2
+
+
+def test_the_report_explains_its_terms_and_its_tables_read_as_text(demo):
+    from partwarp.viz.report import GLOSSARY
+
+    result, _, _ = demo
+    page = result.report.read_text()
+    terms = re.search(r'<dl id="terms">(.*?)</dl>', page, re.S).group(1)
+    assert re.findall(r"<dt>(.*?)</dt>", terms) == [html.escape(t) for t in GLOSSARY]
+    for term in ("clipping", "fell_off", "touches_table", "confidence", "oracle",
+                 "the paper&#x27;s check", "train / wide", "PSW / IW"):
+        assert term in terms
+    config = dict(re.findall(r"<tr><td>(.*?)</td><td>(.*?)</td></tr>",
+                             re.search(r'<table id="config">(.*?)</table>', page, re.S).group(1)))
+    assert config["methods"] == "PSW, IW" and config["objects"] == "built-in"
+    assert not [v for v in config.values() if re.search(r"[\[\]{}]", v)]  # no Python reprs
+    versions = re.search(r'<table id="versions"><thead><tr>(.*?)</tr>', page).group(1)
+    assert re.findall(r"<th>(.*?)</th>", versions) == ["item", "version or value"]
 
 
 def test_the_success_table_holds_the_returned_summaries(demo):
@@ -116,27 +151,21 @@ def test_a_folder_of_other_files_and_an_old_report_without_force_are_refused(
     assert "pass --force" in capsys.readouterr().err
 
 
-def _browser() -> str | None:
-    return next(filter(None, map(shutil.which, ("chromium", "chromium-browser",
-                                                "google-chrome"))), None)
-
-
-@pytest.mark.skipif(_browser() is None, reason="no chromium, chromium-browser or google-chrome "
-                    "on PATH for the screenshot test")
-def test_the_report_renders_its_3d_views_in_a_headless_browser(demo, tmp_path):
-    import matplotlib.image
-
+@pytest.mark.skipif(BROWSER is None, reason=NO_BROWSER)
+@pytest.mark.parametrize("width", [1400, 800])
+def test_the_report_renders_every_view_in_a_headless_browser_without_cutting_any_off(
+        demo, tmp_path, width):
     result, _, _ = demo
-    shot = tmp_path / "shot.png"
-    subprocess.run([_browser(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                    "--no-first-run", "--disable-background-networking",
-                    "--disable-component-update", "--disable-sync", "--enable-unsafe-swiftshader",
-                    f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=15000",
-                    "--window-size=1400,1000", f"--screenshot={shot}",
-                    result.report.resolve().as_uri()],
-                   check=True, capture_output=True, timeout=120)
-    rgb = matplotlib.image.imread(shot)[..., :3]
-    # the demonstration's view lies below the success table: its shaded, coloured meshes
+    rgb, layout = render(result.report, width, 4000, tmp_path)
+    assert layout["scrollWidth"] <= layout["clientWidth"] == width  # no horizontal scroll
+    plots = layout["plots"]
+    assert len(plots) == 12 and max(box["y"] + box["h"] for box in plots) <= len(rgb)
+    for box in plots:
+        assert box["drawn"], f"a view at {box} was not drawn ({layout['waited_ms']} ms)"
+        assert box["x"] >= 0 and box["x"] + box["w"] <= width + 0.5, f"{box} is cut off"
+        assert box["w"] > width / 5
+        assert coloured_fraction(rgb, box) > 0.01, f"the view at {box} is blank"
+    # the page's coloured meshes, as before one view per figure
     view = rgb[350:]
     saturated = (view.max(axis=-1) - view.min(axis=-1)) > 0.25
     assert saturated.sum() > 8000, "no coloured 3D view in the screenshot"  # page alone: ~2000

@@ -45,7 +45,8 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     imp.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     imp.set_defaults(func=_import)
 
-    show = sub.add_parser("show", help="render objects with their parts coloured")
+    show = sub.add_parser("show", help="render objects with their parts coloured, labelled with "
+                          "their parameters (.html: one 3D view per object, in a grid)")
     show.add_argument("sources", nargs="+", help="family names (sampled) and/or object folders")
     show.add_argument("--n", type=int, default=6, help="objects per family name (default 6)")
     show.add_argument("--dist", default="wide")
@@ -133,7 +134,7 @@ def _show(args: argparse.Namespace) -> int:
         if source in FAMILIES:
             new = get_family(source).sample_many(args.dist, args.n, args.seed)
             objects += new
-            titles += [f"{source} {args.dist} #{i}" for i in range(len(new))]
+            titles += [f"{source} #{i} ({args.dist}, seed {args.seed})" for i in range(len(new))]
         elif path.is_dir():
             folders = [path] if (path / "object.json").exists() else sorted(
                 p for p in path.iterdir() if (p / "object.json").exists())

@@ -1,8 +1,9 @@
-"""Pictures of part-labelled objects: a PNG grid (matplotlib) or an offline HTML view (plotly)."""
+"""Pictures of part-labelled objects: a PNG grid (matplotlib) or an offline HTML page of 3D
+views (plotly)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -69,31 +70,43 @@ def save_objects_png(objects: Sequence[PartObject], path: str | Path,
 
 
 def save_objects_html(objects: Sequence[PartObject], path: str | Path,
-                      titles: Sequence[str] | None = None, spacing: float = 1.4) -> Path:
-    """Write one self-contained (offline) interactive HTML view with the objects in a row."""
-    import plotly.graph_objects as go
+                      titles: Sequence[str] | None = None) -> Path:
+    """Write one self-contained (offline) HTML page: one interactive 3D view per object, in a
+    grid that fits the window, each labelled with its title and its parameters."""
+    from partwarp.viz.page import grid_html, key_html, page_html, view_html
 
     colors = part_colors(objects)
-    fig = go.Figure()
-    offset = 0.0
-    shown = set()
-    for i, obj in enumerate(objects):
-        lo, hi = obj.mesh().bounds
-        shift = np.array([offset - lo[0], 0.0, 0.0])
-        for name, part in obj.parts.items():
-            v, f = part.mesh.vertices + shift, part.mesh.faces
-            fig.add_trace(go.Mesh3d(
-                x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2],
-                color=colors[name], name=name, legendgroup=name, showlegend=name not in shown,
-                hovertext=f"{titles[i] if titles else obj.category}: {name}", hoverinfo="text",
-                flatshading=True))
-            shown.add(name)
-        offset += spacing * (hi[0] - lo[0])
-    # look at the row from the front and a little above, axes hidden: the shapes are the point
+    cells = [view_html(_object_figure(obj, colors), titles[i] if titles else obj.category,
+                       object_details(obj)) for i, obj in enumerate(objects)]
+    body = [f"<h1>partwarp objects ({len(objects)})</h1>",
+            '<p class="note">Each view turns on its own: drag to rotate, scroll to zoom, '
+            "double-click to reset, hover for part names. Parts:</p>",
+            key_html(colors), grid_html(cells)]
+    path = Path(path)
+    path.write_text(page_html("partwarp objects", body), encoding="utf-8")
+    return path
+
+
+def object_details(obj: PartObject) -> str:
+    """The object's category, parts and parameters, on one line."""
+    params = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
+                       for k, v in obj.params.items())
+    return f"{obj.category}: {', '.join(obj.part_names)}" + (f"; {params}" if params else "")
+
+
+def _object_figure(obj: PartObject, colors: Mapping[str, str]) -> Any:
+    """One object, parts coloured, seen from the front and a little above, axes hidden."""
+    import plotly.graph_objects as go
+
+    traces = []
+    for name, part in obj.parts.items():
+        v, f = part.mesh.vertices.astype(np.float32), part.mesh.faces
+        traces.append(go.Mesh3d(x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1],
+                                k=f[:, 2], color=colors[name], name=name, hoverinfo="name",
+                                flatshading=True))
     hidden = {"visible": False}
+    fig = go.Figure(traces)
     fig.update_layout(scene={"aspectmode": "data", "xaxis": hidden, "yaxis": hidden,
                              "zaxis": hidden, "camera": {"eye": {"x": 0.0, "y": -1.9, "z": 0.8}}},
-                      margin={"l": 0, "r": 0, "t": 30, "b": 0}, title="partwarp objects")
-    path = Path(path)
-    fig.write_html(path, include_plotlyjs=True, full_html=True)
-    return path
+                      showlegend=False, margin={"l": 0, "r": 0, "t": 0, "b": 0}, autosize=True)
+    return fig

@@ -1,9 +1,7 @@
-"""The report's 3D views: panels of clouds, reconstructions and interaction points, each
-trial's or the demonstration's panels side by side in one plotly scene.
+"""The report's 3D views: panels of clouds, reconstructions, interaction points, placements
+and where the simulator's check left the child, one plotly figure (one scene) per panel.
 
-Every 3D view is one plotly scene holding several panels (objects shifted apart, titles as
-scene annotations), so a page needs one WebGL context per view. Points are subsampled (at most
-``MAX_POINTS`` per part cloud), coordinates stored as float32.
+Points are subsampled (at most ``MAX_POINTS`` per part cloud), coordinates stored as float32.
 """
 
 from __future__ import annotations
@@ -24,8 +22,8 @@ from partwarp.skill.method import unit_models
 MAX_POINTS = 1000  # per part cloud (a third as the fits' grey backdrop, half per reconstruction)
 LABELS = {"psw": "PSW", "iw": "IW", ORACLE: "expert (oracle)"}
 OBSERVED_GREY = "#9a9a9a"
-PAGE_WIDTH_PX = 1250  # views are sized to fill this width
 PARENT_SIDE, CHILD_SIDE = "#000000", "#f5c400"  # interaction points (not in PALETTE)
+PENETRATION_RED = "#ff0000"
 
 
 @dataclass
@@ -39,14 +37,17 @@ class Layer:
     opacity: float = 1.0
     size: float = 2.0
     symbol: str = "circle"
+    hover: list[str] | None = None  # one line per point (default: the name)
 
 
 @dataclass
 class Panel:
-    """One titled picture of a view: its layers, in world coordinates."""
+    """One titled picture: its layers, in world coordinates; ``frame``: the (lo, hi) box to
+    show (default: the layers' bounds), shared by panels to be compared."""
 
     title: str
     layers: list[Layer] = field(default_factory=list)
+    frame: tuple[np.ndarray, np.ndarray] | None = None
 
     def add_object(self, obj: PartObject, colors: Mapping[str, str], label: str,
                    opacity: float = 1.0) -> None:
@@ -103,7 +104,7 @@ def _relation_names(relations: Sequence[tuple[str, str]]) -> str:
     return ", ".join(f"{c}-{p}" for c, p in relations) or "none"
 
 
-def demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[list[Panel]]:
+def demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[Panel]:
     """The demonstration: start scene, then the final pose with each method's chosen relations
     (the parent points within the skill's contact distance of the child part, and back)."""
     lesson = bench.lessons[0]
@@ -116,7 +117,7 @@ def demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[list[Panel]]:
     final_child = scene.child.transformed(demo.transform @ scene.child_pose)
     child_final = {n: transform_points(demo.transform, c) for n, c in demo.child.items()}
     for method, skill in lesson.skills.items():
-        panel = Panel(f"final pose, {LABELS.get(method, method)} relations: "
+        panel = Panel(f"expert's placement, {LABELS.get(method, method)} relations: "
                        f"{_relation_names(skill.relations)}")
         panel.add_object(parent, colors, "parent", 0.5)
         panel.add_object(final_child, colors, "child at final pose", 0.5)
@@ -128,32 +129,68 @@ def demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[list[Panel]]:
             panel.add_points(_subsample(_near(a, b, skill.delta), 300), CHILD_SIDE,
                              f"{c}-{p}: child points within {skill.delta * 100:.0f} cm", "cross")
         panels.append(panel)
-    return [panels]
+    return panels
 
 
 def trial_panels(bench: Bench, trial: TrialDetails,
-                  colors: Mapping[str, str]) -> list[list[Panel]]:
-    """Top row: the observation and each method's fit; bottom row: every row's placement."""
-    scene = trial.scene
+                 colors: Mapping[str, str]) -> list[tuple[str, list[Panel]]]:
+    """Rows of panels, each with its heading, one column per row of the trial (expert first):
+    the observation and each method's fit; the planned placements; where the check left them."""
     observed = Panel("observed: partial clouds by part")
     observed.add_clouds(trial.child_seen.clouds, colors, "observed child")
     observed.add_clouds(trial.parent_seen.clouds, colors, "observed parent")
-    fits = [observed]
-    for method in bench.config.methods:
-        fits.append(_fit_panel(bench, trial, method, colors))
-    parent = scene.parent.transformed(scene.parent_pose)
-    placements = []
+    fits = [observed] + [_fit_panel(bench, trial, m, colors) for m in bench.config.methods]
+    planned, rested = [], []
     for name, row in expert_first(trial.rows).items():
-        panel = Panel(f"{LABELS.get(name, name)}: {row_status(row)}")
-        panel.add_object(parent, colors, "true parent")
-        if row.placement is not None:
-            panel.add_object(scene.child.transformed(row.placement @ scene.child_pose), colors,
-                             "true child at the placed pose", 0.8)
-        if row.transfer is not None:
-            for label, points, color, symbol in _interaction_points(bench, name, row, True):
-                panel.add_points(points, color, label, symbol)
-        placements.append(panel)
-    return [fits, placements]
+        plan, rest = _placement_panels(bench, trial, name, row, colors)
+        plan.frame = rest.frame = _union(_bounds(plan), _bounds(rest))  # one frame: comparable
+        planned.append(plan)
+        rested.append(rest)
+    return [("What each method saw and fitted: the observed partial clouds; each method's "
+             "reconstruction over them (grey) with its warped interaction points", fits),
+            ("Planned placements, before physics: the true child at the placed pose; red "
+             "points: where it penetrates the parent or the table", planned),
+            ("After the simulator's check: where the child came to rest after 2 s of physics "
+             "(same frame as the planned placement above)", rested)]
+
+
+def _placement_panels(bench: Bench, trial: TrialDetails, name: str, row: RowDetails,
+                      colors: Mapping[str, str]) -> tuple[Panel, Panel]:
+    """The row's planned placement (with its penetrating contacts) and the child at rest."""
+    scene, label, outcome = trial.scene, LABELS.get(name, name), row.outcome
+    parent = scene.parent.transformed(scene.parent_pose)
+    plan = Panel(f"{label}, planned: {row_status(row)}")
+    plan.add_object(parent, colors, "true parent")
+    if row.placement is not None:
+        plan.add_object(scene.child.transformed(row.placement @ scene.child_pose), colors,
+                        "true child at the placed pose", 0.8)
+    if row.transfer is not None:
+        for text, points, color, symbol in _interaction_points(bench, name, row, True):
+            plan.add_points(points, color, text, symbol)
+    if outcome is None or outcome.rest_pose is None or row.placement is None:
+        rest = Panel(f"{label}, after physics: not checked ({row_status(row)})")
+        rest.add_object(parent, colors, "true parent")
+        return plan, rest
+    if len(outcome.penetrations):
+        plan.layers.append(Layer("penetrating contacts", PENETRATION_RED,
+                                 outcome.penetrations[:, :3], size=8.0, symbol="circle",
+                                 hover=[f"penetration {d * 1e3:.1f} mm"
+                                        for d in outcome.penetrations[:, 3]]))
+    moved = float(np.linalg.norm(outcome.rest_pose[:3, 3]
+                                 - (row.placement @ scene.child_pose)[:3, 3]))
+    # the physics' verdict: paper_failure is the hold and upside-down stages' (or the force's)
+    physics = (f"pushed out ({outcome.normal_force_n:.0f} N), the check stopped after one step"
+               if outcome.paper_failure == "contact_force" else
+               f"{outcome.paper_failure or 'stays on'}, moved {moved * 1e3:.0f} mm")
+    rest = Panel(f"{label}, after physics: {physics}")
+    rest.add_object(parent if outcome.parent_rest_pose is None else
+                    scene.parent.transformed(outcome.parent_rest_pose), colors, "parent at rest")
+    rest.add_object(scene.child.transformed(outcome.rest_pose), colors, "child at rest")
+    return plan, rest
+
+
+def _union(*boxes: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    return (np.min([lo for lo, _ in boxes], axis=0), np.max([hi for _, hi in boxes], axis=0))
 
 
 def expert_first(rows: Mapping[str, RowDetails]) -> dict[str, RowDetails]:
@@ -203,48 +240,28 @@ def _interaction_points(bench: Bench, method: str, row: RowDetails,
     return out
 
 
-def scene_figure(rows: list[list[Panel]]) -> Any:
-    """One plotly figure, one scene: the panels in a grid of equal slots, each panel's content
-    shifted into its slot, seen along -x (world y runs left to right, as the child's and the
-    parent's start places lie) with an orthographic camera, so panels compare at one scale."""
+def panel_figure(panel: Panel) -> Any:
+    """One plotly figure, one scene: the panel framed on ``panel.frame`` (else its content),
+    axes hidden, seen along -x (world y runs left to right, as the child's and the parent's
+    start places lie) with an orthographic camera; the figure takes its element's size."""
     import plotly.graph_objects as go
 
-    boxes = [[_bounds(p) for p in row] for row in rows]
-    slot = max(float(hi[1] - lo[1]) for row in boxes for lo, hi in row)
-    step = 1.3 * slot
-    columns = max(len(row) for row in rows)
-    fig, annotations, extent = go.Figure(), [], []
-    top = 0.0
-    for row, row_boxes in zip(rows, boxes, strict=True):
-        height_m = max(float(hi[2] - lo[2]) for lo, hi in row_boxes)
-        base = top - height_m
-        for j, (panel, (lo, hi)) in enumerate(zip(row, row_boxes, strict=True)):
-            centre = (j - (columns - 1) / 2) * step
-            shift = np.array([-(lo[0] + hi[0]) / 2, centre - (lo[1] + hi[1]) / 2,
-                              base - lo[2]])
-            for layer in panel.layers:
-                fig.add_trace(_trace(layer, shift))
-            extent += [lo + shift, hi + shift]
-            title = np.array([0.0, centre, base + height_m + 0.12 * slot])
-            annotations.append({"x": title[0], "y": title[1], "z": title[2],
-                                "text": panel.title, "showarrow": False, "font": {"size": 13}})
-            extent.append(title + [0.0, 0.0, 0.1 * slot])
-        top = base - 0.3 * slot
-    lo, hi = np.min(extent, axis=0), np.max(extent, axis=0)
+    lo, hi = panel.frame if panel.frame is not None else _bounds(panel)
+    pad = 0.05 * float((hi - lo).max())
+    lo, hi = lo - pad, hi + pad
     span = hi - lo
-    height = int(np.clip(PAGE_WIDTH_PX * span[2] / span[1], 320, 1100))
-    # plotly's orthographic camera draws one unit of the box's aspect ratio as half the view's
-    # height (the eye's distance does not zoom): scale the box so the content fills the view
-    scale = 1.8 * min(PAGE_WIDTH_PX / (span[1] * height), 1 / span[2])
     axes = {f"{a}axis": {"visible": False, "range": [lo[i], hi[i]]} for i, a in enumerate("xyz")}
+    fig = go.Figure([_trace(layer) for layer in panel.layers])
+    # plotly's orthographic camera draws one unit of the box's aspect ratio as half the view's
+    # height (the eye's distance does not zoom): the largest side 1.6 fits a 4:3 view
     fig.update_layout(
-        scene={**axes, "aspectmode": "manual", "annotations": annotations,
-               "aspectratio": dict(zip("xyz", (scale * span).tolist(), strict=True)),
+        scene={**axes, "aspectmode": "manual",
+               "aspectratio": dict(zip("xyz", (1.6 * span / span.max()).tolist(), strict=True)),
                "camera": {"eye": {"x": 2.0, "y": 0.0, "z": 0.5},
                           "up": {"x": 0.0, "y": 0.0, "z": 1.0},
                           "projection": {"type": "orthographic"}}},
         showlegend=False, margin={"l": 0, "r": 0, "t": 0, "b": 0}, paper_bgcolor="white",
-        height=height)
+        autosize=True)
     return fig
 
 
@@ -253,12 +270,14 @@ def _bounds(panel: Panel) -> tuple[np.ndarray, np.ndarray]:
     return points.min(axis=0), points.max(axis=0)
 
 
-def _trace(layer: Layer, shift: np.ndarray) -> Any:
+def _trace(layer: Layer) -> Any:
     import plotly.graph_objects as go
 
-    xyz = (np.asarray(layer.points) + shift).astype(np.float32)
+    xyz = np.asarray(layer.points).astype(np.float32)
     common = {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "name": layer.name,
-              "hoverinfo": "name", "opacity": layer.opacity}
+              "opacity": layer.opacity}
+    common.update({"hoverinfo": "name"} if layer.hover is None else
+                  {"hovertext": layer.hover, "hoverinfo": "text"})
     if layer.faces is not None:
         f = np.asarray(layer.faces, dtype=np.int32)
         return go.Mesh3d(**common, i=f[:, 0], j=f[:, 1], k=f[:, 2], color=layer.color,

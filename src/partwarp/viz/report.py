@@ -1,8 +1,8 @@
 """The demo's report: one self-contained HTML page with interactive 3D views, a PNG overview.
 
-The 3D views (:mod:`partwarp.viz.panels`) need one WebGL context each: browsers keep about 16 per
-page, so only the first ``MAX_VIEWS`` trials get 3D views (the tables list all). The plotly
-library is embedded once, in the first view; nothing is fetched when the page opens.
+Every panel is its own 3D view (:mod:`partwarp.viz.page` draws them as they come into sight,
+plotly's library embedded once, nothing fetched when the page opens). The first ``MAX_VIEWS``
+trials get views, which keeps the page small; the tables list all.
 """
 
 from __future__ import annotations
@@ -16,22 +16,67 @@ from typing import Any
 import numpy as np
 
 from partwarp.bench import Bench, MethodSummary, TrialDetails
+from partwarp.bench.success import (
+    FLIP_RAISE_M,
+    HOLD_STEPS,
+    MAX_NORMAL_FORCE_N,
+    MAX_PENETRATION_M,
+)
 from partwarp.objects.base import PartObject
+from partwarp.sim.world import TIME_STEP
 from partwarp.viz.objects import draw_mesh, frame_axes, part_colors
+from partwarp.viz.page import grid_html, key_html, page_html, row_head, view_html
 from partwarp.viz.panels import (
     CHILD_SIDE,
     LABELS,
     OBSERVED_GREY,
     PARENT_SIDE,
+    PENETRATION_RED,
     demo_panels,
     expert_first,
+    panel_figure,
     row_status,
-    scene_figure,
     trial_panels,
 )
 
 REPORT_MARKER = '<meta name="generator" content="partwarp demo">'
 MAX_VIEWS = 12
+
+_HOLD_S = HOLD_STEPS * TIME_STEP
+GLOSSARY = {
+    "success": "the placement passes all three stages of the simulator's check below.",
+    "clipping": f"at the planned pose the child goes more than {MAX_PENETRATION_M * 1e3:g} mm "
+                "into the parent (or the table), or one simulation step later the contact force "
+                f"on it exceeds {MAX_NORMAL_FORCE_N:g} N: a real object could not be put there. "
+                "The penetration column gives the deepest contact; the red points in the "
+                "planned views show where.",
+    "fell_off": f"released and simulated for {_HOLD_S:g} s, the child no longer touches the "
+                "parent.",
+    "touches_table / touches_floor": f"after the {_HOLD_S:g} s the child still touches the "
+                                     "parent but also the table (or the floor).",
+    "stuck_upside_down": "with the parent turned upside down (raised "
+                         f"{FLIP_RAISE_M * 100:g} cm, no friction), the child does not come off: "
+                         "it is locked into or through the parent (R-NDF's test).",
+    "error": "the method raised an exception; the trial table gives the message.",
+    "confidence": "how well the transferred interaction points agree at the final pose: "
+                  "exp(-residual / 5 mm), from 0 to 1 (1: they meet exactly).",
+    "oracle (expert)": "the expert's own placement on the test objects, computed from their "
+                       "true shapes and task frames, as the demonstration was: a reference for "
+                       "what is possible. \"Success where the oracle succeeds\" counts only "
+                       "the trials the expert itself passes.",
+    "the paper's check": "the same check with clipping judged by the contact force alone, as "
+                         "in the paper (Thompson, Biza & Konidaris); it lets a light child pass "
+                         "that overlaps the parent deeply. Given for comparison with its "
+                         "numbers.",
+    "train / wide": "parameter distributions of the built-in objects: models and the "
+                    "demonstration use train objects; test objects are drawn from wide, whose "
+                    "ranges go well outside train (partwarp objects families lists them).",
+    "PSW / IW": "parts-based shape warping (a shape model per part: cup, handle; peg, trunk) "
+                "and interaction warping (one model of the whole object).",
+    "relations": "the child part - parent part pairs a skill uses (e.g. handle-peg), chosen "
+                 "from the demonstration; their interaction points are the parts' points "
+                 "close to each other at the demonstrated pose.",
+}
 
 
 def _table(header: Sequence[str], rows: Sequence[tuple[dict[str, str], Sequence[str]]],
@@ -42,6 +87,18 @@ def _table(header: Sequence[str], rows: Sequence[tuple[dict[str, str], Sequence[
         + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>\n"
         for attrs, cells in rows)
     return f'<table id="{table_id}"><thead><tr>{head}</tr></thead><tbody>\n{body}</tbody></table>'
+
+
+def setting_text(value: Any) -> str:
+    """A configuration value as a person reads it: lists joined, no objects given as
+    "built-in", yes/no."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k}: {v}" for k, v in value.items()) or "built-in"
+    if isinstance(value, list | tuple):
+        return ", ".join(LABELS.get(str(v), str(v)) for v in value) or "none"
+    return str(value)
 
 
 def _summary_cells(s: MethodSummary) -> list[str]:
@@ -70,18 +127,32 @@ def _trial_rows(trials: Sequence[TrialDetails]) -> list[tuple[dict[str, str], li
     return rows
 
 
-_CSS = """body{font-family:system-ui,sans-serif;margin:1.2em 2em;color:#222;max-width:1500px}
-table{border-collapse:collapse;margin:.4em 0 1em}td,th{border:1px solid #ccc;padding:2px 8px;
-text-align:left;font-size:14px}th{background:#f2f2f2}h1{font-size:22px}h2{font-size:18px;
-margin-top:1.4em}.key span{display:inline-block;width:12px;height:12px;margin:0 4px 0 12px;
-vertical-align:middle}.note{color:#555;font-size:13px}details{margin:.3em 0}"""
+def _views(bench: Bench, trials: Sequence[TrialDetails], colors: Mapping[str, str],
+           key: str) -> list[str]:
+    """The demonstration's views, then each shown trial's, a grid each."""
+    demo = demo_panels(bench, colors)
+    parts = [f"<h2>Demonstration ({html.escape(bench.config.task)})</h2>", key,
+             grid_html([view_html(panel_figure(p), p.title) for p in demo], len(demo))]
+    for trial in trials[:MAX_VIEWS]:
+        status = ", ".join(f"{LABELS.get(n, n)} {row_status(r)}"
+                           for n, r in expert_first(trial.rows).items())
+        rows = trial_panels(bench, trial, colors)
+        cells = [c for head, panels in rows
+                 for c in [row_head(head)] + [view_html(panel_figure(p), p.title)
+                                               for p in panels]]
+        parts += [f'<h3 id="trial-{trial.index}">Trial {trial.index}: {html.escape(status)}</h3>',
+                  grid_html(cells, max(len(panels) for _, panels in rows))]
+    if len(trials) > MAX_VIEWS:
+        parts.append(f'<p class="note">3D views of the first {MAX_VIEWS} trials only (the '
+                     "page stays small); the trial table lists every trial.</p>")
+    return parts
 
 
 def write_report_html(path: str | Path, bench: Bench, trials: Sequence[TrialDetails],
                       summaries: Sequence[MethodSummary], info: Mapping[str, str],
                       cached: Mapping[str, bool], timings: Mapping[str, float]) -> Path:
-    """Write the demo report (task, configuration, versions, date, success and per-trial
-    tables, 3D views of the demonstration and of the first ``MAX_VIEWS`` trials)."""
+    """Write the demo report (task, success and per-trial tables, a glossary, 3D views of the
+    demonstration and of the first ``MAX_VIEWS`` trials, configuration, versions, date)."""
     from partwarp.bench.report import environment
 
     config = bench.config
@@ -89,58 +160,43 @@ def write_report_html(path: str | Path, bench: Bench, trials: Sequence[TrialDeta
     colors = part_colors(objects + [o for t in trials for o in (t.scene.child, t.scene.parent)])
     env = {**info, **environment(),
            **{name: version(name) for name in ("trimesh", "plotly", "matplotlib")}}
-    views = [(f"Demonstration ({config.task})", scene_figure(demo_panels(bench, colors)))]
-    for trial in trials[:MAX_VIEWS]:
-        status = ", ".join(f"{LABELS.get(n, n)} {row_status(r)}" for n, r in trial.rows.items())
-        views.append((f"Trial {trial.index}: {status}",
-                      scene_figure(trial_panels(bench, trial, colors))))
-    settings = {**config.to_dict(), **{f"{c} models": "cached" if hit else "trained"
-                                       for c, hit in cached.items()},
+    settings = {**{k: setting_text(v) for k, v in config.to_dict().items()},
+                **{f"{c} models": "read from the cache" if hit else "trained"
+                   for c, hit in cached.items()},
                 **{k: f"{v:.1f} s" for k, v in timings.items()}}
-    key = "".join(f'<span style="background:{c}"></span>{html.escape(n)}'
-                  for n, c in colors.items())
-    key += (f'<span style="background:{PARENT_SIDE}"></span>interaction points on the parent'
-            f'<span style="background:{CHILD_SIDE}"></span>on the child'
-            f'<span style="background:{OBSERVED_GREY}"></span>observed points')
-    parts = [
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', REPORT_MARKER,
-        f"<title>partwarp demo: {html.escape(config.task)}</title><style>{_CSS}</style>",
-        "</head><body>",
+    key = key_html({**colors, "interaction points on the parent": PARENT_SIDE,
+                    "on the child": CHILD_SIDE, "observed points": OBSERVED_GREY,
+                    "penetration": PENETRATION_RED})
+    glossary = "".join(f"<dt>{html.escape(term)}</dt><dd>{html.escape(text)}</dd>"
+                       for term, text in GLOSSARY.items())
+    body = [
         f"<h1>partwarp demo: {html.escape(config.task)}, one demonstration, "
         f"{len(trials)} new object{'s' if len(trials) > 1 else ''} "
         f"(<code>{html.escape(config.test_dist)}</code>)</h1>",
         f'<p class="note">{html.escape(env["date"])}. PSW (parts-based shape warping) and IW '
         "(interaction warping, whole objects) learn from the same single demonstration and are "
         "checked in PyBullet on identical trials; trial <i>i</i> is <code>partwarp bench"
-        "</code>'s trial <i>i</i>. Drag to rotate, scroll to zoom, hover for names.</p>",
+        "</code>'s trial <i>i</i>. Each 3D view turns on its own: drag to rotate, scroll to "
+        "zoom, double-click to reset, hover for names. Terms are explained under "
+        '<a href="#glossary">Glossary</a>.</p>',
         "<h2>Success</h2>",
         _table(["method", "trials", "successes", "success rate ± s.e.",
                 "success where the oracle succeeds", "success by the paper's check",
                 "median transfer (s)", "failures"],
                [({"data-method": s.method}, _summary_cells(s)) for s in summaries], "summary"),
-    ]
-    first = True
-    for i, (title, fig) in enumerate(views):
-        if i == 1:
-            parts += ["<h2>Trials</h2>",
-                      _table(["trial", "method", "result", "penetration (mm)", "transfer (s)",
-                              "confidence"], _trial_rows(trials), "trials")]
-            if len(trials) > MAX_VIEWS:
-                parts.append(f'<p class="note">3D views of the first {MAX_VIEWS} trials only '
-                             "(browsers keep about 16 3D views per page).</p>")
-        parts += [f"<h{2 if i == 0 else 3}>{html.escape(title)}</h{2 if i == 0 else 3}>",
-                  f'<p class="key">{key}</p>',
-                  fig.to_html(full_html=False, include_plotlyjs=first,
-                              config={"displaylogo": False, "responsive": True})]
-        first = False
-    parts += ["<h2>Configuration</h2>",
-              _table(["setting", "value"], [({}, [k, str(v)]) for k, v in settings.items()],
-                     "config"),
-              "<h2>Versions</h2>",
-              _table(["", ""], [({}, [k, str(v)]) for k, v in env.items()], "versions"),
-              "</body></html>"]
+        "<h2>Trials</h2>",
+        _table(["trial", "method", "result", "penetration (mm)", "transfer (s)", "confidence"],
+               _trial_rows(trials), "trials"),
+        *_views(bench, trials, colors, key),
+        '<h2 id="glossary">Glossary</h2>', f'<dl id="terms">{glossary}</dl>',
+        "<h2>Configuration</h2>",
+        _table(["setting", "value"], [({}, [k, v]) for k, v in settings.items()], "config"),
+        "<h2>Versions</h2>",
+        _table(["item", "version or value"], [({}, [k, str(v)]) for k, v in env.items()],
+               "versions")]
     path = Path(path)
-    path.write_text("\n".join(parts), encoding="utf-8")
+    path.write_text(page_html(f"partwarp demo: {config.task}", body, REPORT_MARKER),
+                    encoding="utf-8")
     return path
 
 
