@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from partwarp.category import train_category
+from partwarp.fileformat import read_npz, write_npz
 from partwarp.geometry import (
     invert_pose,
     line_distance,
@@ -282,6 +283,12 @@ def test_skill_round_trips_and_transfers_the_same(demo, models, skills, tmp_path
     assert np.allclose(a.placement, b.placement)
     with pytest.raises(SkillFileError, match="skill for mug on rack"):
         Skill.load(tmp_path / "skill.npz", models[1], models[0])
+    tilted = dataclasses.replace(skill, mode="any")  # the child comes tilted, the parent stands
+    assert Skill.load(tilted.save(tmp_path / "tilted.npz"), *models).parent_mode == "upright"
+    meta, arrays = read_npz(tmp_path / "tilted.npz", "partwarp.skill", 3)
+    del meta["parent_mode"]  # a version-2 file: its parent was fitted as its child
+    write_npz(tmp_path / "v2.npz", {**meta, "version": 2}, arrays)
+    assert Skill.load(tmp_path / "v2.npz", *models).parent_mode == "any"
 
 
 def test_bad_files_are_refused_with_reasons(tmp_path):

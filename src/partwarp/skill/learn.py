@@ -37,9 +37,14 @@ SCORE_STRIDE = 4  # every 4th seen child point measures a set's placement error 
 def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: CategoryModel, *,
                 method: str | Method = "psw", rng: RandomLike = 0,
                 extra_demos: Sequence[Demonstration] = (), mode: Mode = "upright",
-                delta: float = DELTA_M, max_points: int = MAX_POINTS, k: int = K_ANCHORS,
+                parent_mode: Mode = "upright", delta: float = DELTA_M,
+                max_points: int = MAX_POINTS, k: int = K_ANCHORS,
                 options: FitOptions | None = None, self_trials: int = SELF_TRIALS) -> Skill:
     """Learn a skill from ``demo``; ``extra_demos`` only help score the relation sets.
+
+    ``mode`` / ``parent_mode``: how the child and the parent are fitted, here and in every
+    transfer (``upright``, or ``any`` pose); a parent that stands on the table stays upright
+    when only the child comes tilted.
 
     Relation sets are scored by the mean placement error (:func:`placement_error`: Chamfer, m,
     between the child's cloud at the predicted and at the demonstrated final pose) of the
@@ -55,7 +60,7 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     child_units, parent_units = unit_models(child_model, method), unit_models(parent_model, method)
     seen_child, seen_parent = demo.observations()
     child_fit = fit_units(child_model, seen_child, method, mode, rng, options)
-    parent_fit = fit_units(parent_model, seen_parent, method, mode, rng, options)
+    parent_fit = fit_units(parent_model, seen_parent, method, parent_mode, rng, options)
     interactions, skipped = {}, []
     for c in child_fit.fits:
         final = dataclasses.replace(child_fit.fits[c], pose=demo.transform @ child_fit.fits[c].pose)
@@ -75,7 +80,7 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     if method.select and len(pairs) > 1:
         trials = [_reposed(d, rng) for d in (demo, *extra_demos) for _ in range(self_trials)]
         fitted = [(fit_units(child_model, c, method, mode, rng, options),
-                   fit_units(parent_model, p, method, mode, rng, options),
+                   fit_units(parent_model, p, method, parent_mode, rng, options),
                    unit_clouds(c.clouds, method), T) for c, p, T in trials]
 
         def score(relations: RelationSet) -> float:
@@ -95,7 +100,7 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
                                           np.concatenate(list(demo.child.values()))),
                          np.concatenate(list(demo.parent.values())), np.asarray(demo.approach))
     return Skill(method, child_model, parent_model, interactions, relations, tuple(skipped),
-                 scores, approach, rests, mode, delta, k)
+                 scores, approach, rests, mode, parent_mode, delta, k)
 
 
 def _check_demo(demo: Demonstration, child_model: CategoryModel,

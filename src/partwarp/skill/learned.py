@@ -1,10 +1,10 @@
 """What one demonstration taught: the :class:`Skill`, and its file.
 
-Skill file (``partwarp.skill``, version 2): one ``.npz`` without pickled objects, holding
+Skill file (``partwarp.skill``, version 3): one ``.npz`` without pickled objects, holding
 ``pair/<child>/<parent>/{parent_indices,anchors,offsets}`` per pair with contact and ``meta``,
-a JSON string (method, categories, mode, delta, k, relations, skipped pairs, relation-set
-scores, approach, settle, model sizes, info). The category models are not stored; give them to
-:meth:`Skill.load`.
+a JSON string (method, categories, mode, parent mode, delta, k, relations, skipped pairs,
+relation-set scores, approach, settle, model sizes, info). The category models are not
+stored; give them to :meth:`Skill.load`.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from partwarp.skill.method import Method, get_method, unit_models
 from partwarp.skill.selection import Pair, RelationSet
 
 FORMAT_NAME = "partwarp.skill"
-FORMAT_VERSION = 2  # 2: the settle flag
+FORMAT_VERSION = 3  # 2: the settle flag; 3: the parent's own pose mode
 _PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
 
 
@@ -47,6 +47,8 @@ class Skill:
     ``approach`` (3,): A's approach direction in the frame of the first relation's parent unit;
     ``settle``: the demonstration ends with A resting on what lies ahead of it, so transfers end
     with the guarded approach (:func:`partwarp.skill.placement.settle`);
+    ``mode`` / ``parent_mode``: how the child and the parent are fitted (``any``: in any pose;
+    a parent standing on the table is fitted upright even when the child comes tilted);
     ``info``: JSON-friendly notes saved with the skill (e.g. where its category models live).
     """
 
@@ -60,6 +62,7 @@ class Skill:
     approach: np.ndarray
     settle: bool = False
     mode: Mode = "upright"
+    parent_mode: Mode = "upright"
     delta: float = DELTA_M
     k: int = K_ANCHORS
     info: Mapping[str, Any] = dataclasses.field(default_factory=dict)
@@ -72,6 +75,7 @@ class Skill:
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "method": self.method.name,
                 "child_category": self.child_model.category,
                 "parent_category": self.parent_model.category, "mode": self.mode,
+                "parent_mode": self.parent_mode,
                 "delta": self.delta, "k": self.k, "relations": [list(p) for p in self.relations],
                 "skipped": [list(p) for p in self.skipped],
                 "scores": [[[list(p) for p in s], v] for s, v in self.scores.items()],
@@ -105,8 +109,10 @@ class Skill:
                 interactions[(c, p)] = InteractionPoints(c, p, parent_indices, anchors, offsets)
         return cls(method, child_model, parent_model, interactions, _pairs(meta["relations"]),
                    _pairs(meta["skipped"]), {_pairs(s): v for s, v in meta["scores"]},
-                   np.asarray(meta["approach"]), meta["settle"], meta["mode"], meta["delta"],
-                   meta["k"], meta.get("info", {}))
+                   np.asarray(meta["approach"]), meta["settle"], meta["mode"],
+                   # before version 3 the parent was fitted as the child
+                   meta.get("parent_mode", meta["mode"]), meta["delta"], meta["k"],
+                   meta.get("info", {}))
 
 
 def _pairs(items: Sequence[Sequence[str]]) -> tuple[Pair, ...]:

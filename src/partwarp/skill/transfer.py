@@ -114,7 +114,7 @@ def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
     method = skill.method
     child, parent = as_observation(child), as_observation(parent)
     child_fit = fit_units(skill.child_model, child, method, skill.mode, rng, options)
-    parent_fit = fit_units(skill.parent_model, parent, method, skill.mode, rng, options)
+    parent_fit = fit_units(skill.parent_model, parent, method, skill.parent_mode, rng, options)
     fitted = time.perf_counter()
     child_units = unit_models(skill.child_model, method)
     parent_units = unit_models(skill.parent_model, method)
