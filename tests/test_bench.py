@@ -21,7 +21,6 @@ from partwarp.bench import (
     sample_scene,
     summarize,
 )
-from partwarp.bench.success import FAILURES
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.sim.cameras import rndf_cameras
@@ -93,17 +92,25 @@ def test_the_experts_bowl_rests_on_the_mug_and_one_in_the_air_falls(world):
     assert not aside.success and aside.failure == "fell_off"
 
 
-@pytest.fixture(scope="module", params=["mug-on-rack", "bowl-on-mug"])
-def bench(request):
+# with --dist loadgroup, one worker runs every test of a bench: each bench is prepared once
+@pytest.fixture(scope="module", params=[pytest.param(task, marks=pytest.mark.xdist_group(
+    f"bench-{task}")) for task in ("mug-on-rack", "bowl-on-mug")])
+def bench(request, trainer):
     config = BenchConfig(request.param, methods=("psw", "iw"), trials=2, seed=0,
                          test_dist="train")
-    return prepare(config, **SMALL_MODELS)
+    return prepare(config, trainer=trainer, **SMALL_MODELS)
 
 
-def test_a_few_trial_smoke_run_writes_resumable_results(tmp_path, bench):
+@pytest.fixture(scope="module")
+def smoke(bench, tmp_path_factory):
+    """The bench's trials, run once into a results file: (the file, the results)."""
+    out = tmp_path_factory.mktemp("smoke") / "trials.jsonl"
+    return out, run_benchmark(bench, out, progress=False)
+
+
+def test_a_few_trial_smoke_run_writes_resumable_results(bench, smoke):
     config = bench.config
-    out = tmp_path / "trials.jsonl"
-    results = run_benchmark(bench, out, progress=False)
+    out, results = smoke
     assert [(r.trial, r.method) for r in results] == [(t, m) for t in range(2)
                                                       for m in ("psw", "iw", "oracle")]
     assert all(r.error is None for r in results), [r.error for r in results]
@@ -135,24 +142,35 @@ def test_skills_settle_on_a_set_down_bowl_and_not_on_a_hung_mug(bench):
     assert lesson.decisions()["iw"] == {"settle": rests, "relations": [["whole", "whole"]]}
 
 
-def test_a_trial_depends_only_on_seed_and_index(world, bench):
-    first, again = (run_trial(bench, 1, world, ("iw",))[0] for _ in range(2))
+def test_a_trial_depends_only_on_seed_and_index(world, bench, smoke):
+    # trial 1 of the run (in the run's own world, after trial 0) against trial 1 alone, in a
+    # world other tests have used
+    first = next(r for r in smoke[1] if (r.trial, r.method) == (1, "iw"))
+    again = run_trial(bench, 1, world, ("iw",))[0]
     assert first.child == again.child and first.parent == again.parent
     assert (first.success, first.failure, first.confidence) == (again.success, again.failure,
                                                                 again.confidence)
 
 
 @pytest.fixture(scope="module")
-def two_demos():
+def two_demos(trainer):
     config = BenchConfig("bowl-on-mug", methods=("psw",), trials=4, seed=0, test_dist="train",
                          demos=2)
-    return prepare(config, **SMALL_MODELS)
+    return prepare(config, trainer=trainer, **SMALL_MODELS)
 
 
+@pytest.fixture(scope="module")
+def two_demo_run(two_demos, tmp_path_factory):
+    """The trials of ``two_demos``, run once into a results file: (the file, the results)."""
+    out = tmp_path_factory.mktemp("two_demos") / "trials.jsonl"
+    return out, run_benchmark(two_demos, out, progress=False)
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("bench-two-demos")
 def test_trials_are_split_among_the_demonstrations_and_summarised_per_demonstration(
-        tmp_path, two_demos):
-    out = tmp_path / "trials.jsonl"
-    results = run_benchmark(two_demos, out, progress=False)
+        two_demos, two_demo_run):
+    out, results = two_demo_run
     assert [(r.trial, r.demo) for r in results if r.method == "psw"] == [(0, 0), (1, 1), (2, 0),
                                                                           (3, 1)]
     assert [json.loads(line)["demo"] for line in out.read_text().splitlines()[1:]] == [
@@ -172,11 +190,13 @@ def test_trials_are_split_among_the_demonstrations_and_summarised_per_demonstrat
     assert summarize(results, two_demos.config.rows)[1].median_offset_m < 0.001
 
 
-def test_an_interrupted_run_over_demonstrations_resumes_to_the_same_results(tmp_path, two_demos):
-    whole = run_benchmark(two_demos, tmp_path / "whole.jsonl", progress=False)
+@pytest.mark.slow
+@pytest.mark.xdist_group("bench-two-demos")
+def test_an_interrupted_run_over_demonstrations_resumes_to_the_same_results(
+        tmp_path, two_demos, two_demo_run):
+    whole_file, whole = two_demo_run
     out = tmp_path / "interrupted.jsonl"
-    run_benchmark(two_demos, out, progress=False)
-    lines = out.read_text().splitlines()
+    lines = whole_file.read_text().splitlines()
     out.write_text("\n".join(lines[:4]) + "\n")  # the config line and three rows survived
     resumed = run_benchmark(two_demos, out, progress=False)
     assert [r.to_dict() | {"timings": None} for r in resumed] == [
@@ -207,11 +227,13 @@ def test_the_command_line_rejects_an_object_folder_without_its_category(capsys):
     assert "CATEGORY=DIR" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # CoACD splits every imported part into convex pieces
 def test_users_object_folders_run_end_to_end(tmp_path, world):
     from partwarp.objects.importing import load_objects
     from partwarp.objects.saved import save_object
 
-    for name, dist, n, seed in (("train", "train", 3, 0), ("test", "wide", 1, 5)):
+    # a wide test mug that PSW hangs (the one of seed 5 clips the peg by 4 mm)
+    for name, dist, n, seed in (("train", "train", 3, 0), ("test", "wide", 1, 6)):
         for i, mug in enumerate(get_family("mug").sample_many(dist, n, seed)):
             save_object(mug, tmp_path / name / f"mug_{i}")
     train, test = (load_objects(tmp_path / name, "mug") for name in ("train", "test"))
@@ -220,7 +242,7 @@ def test_users_object_folders_run_end_to_end(tmp_path, world):
                          objects={"mug/train": "folder", "mug/test": "folder"})
     bench = prepare(config, {"mug": train}, {"mug": test}, **SMALL_MODELS)
     psw, oracle = run_trial(bench, 0, world)
-    assert psw.error is None and psw.failure in (None, *FAILURES)  # placed and checked
+    assert psw.error is None and psw.success and psw.failure is None, psw
     assert psw.timings["transfer_s"] > 0 and psw.timings["check_s"] > 0
     # folders keep no task frames: no expert pose, said so instead of guessed
     assert oracle.failure == "error" and "task frames" in oracle.error

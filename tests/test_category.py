@@ -18,9 +18,9 @@ TRAIN = dict(n_points=1000, cpd_points=200)
 
 
 @pytest.fixture(scope="module")
-def mug_model() -> CategoryModel:
+def mug_model(trainer) -> CategoryModel:
     mugs = get_family("mug").sample_many("train", 5, seed=0)
-    return train_category(mugs, np.random.default_rng(0), **TRAIN)
+    return trainer(mugs, np.random.default_rng(0), **TRAIN)  # test_skill's mug model
 
 
 def _view(obj, yaw_deg: float, camera_azimuth_deg: float, elevation_deg: float, seed: int):

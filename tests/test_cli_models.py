@@ -9,6 +9,8 @@ from partwarp.cli import main
 from partwarp.clouds import save_cloud
 from partwarp.objects import get_family
 
+pytestmark = pytest.mark.xdist_group("cli-models")  # one worker sets the module's fixtures up
+
 
 @pytest.fixture(scope="module")
 def models_dir(tmp_path_factory):

@@ -7,22 +7,22 @@ import json
 import numpy as np
 import pytest
 
-from partwarp.category import train_category
 from partwarp.cli import main
 from partwarp.clouds import save_cloud
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.skill import Demonstration
 
+pytestmark = pytest.mark.xdist_group("cli-skill")  # one worker sets the module's fixtures up
+
 
 @pytest.fixture(scope="module")
-def workspace(tmp_path_factory):
+def workspace(tmp_path_factory, trainer):
     root = tmp_path_factory.mktemp("skill_cli")
     rng = np.random.default_rng(0)
-    for category in ("mug", "rack"):
-        objects = get_family(category).sample_many("train", 4, seed=0)
-        train_category(objects, rng, n_points=800, cpd_points=150).save(root / "models" /
-                                                                        category)
+    for category in ("mug", "rack"):  # test_skill's models
+        objects = get_family(category).sample_many("train", 5, seed=0)
+        trainer(objects, rng, n_points=1000, cpd_points=200).save(root / "models" / category)
     assert main(["skill", "demo", "--task", "mug-on-rack", "--out", str(root / "demo.npz")]) == 0
     assert main(["skill", "learn", "--demo", str(root / "demo.npz"), "--models",
                  str(root / "models"), "--out", str(root / "skill.npz")]) == 0

@@ -7,13 +7,13 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-import time
 
 import numpy as np
 import pytest
 
 from partwarp.cli import main
 
+pytestmark = pytest.mark.xdist_group("demo")  # one worker runs the demo fixture, once
 pytest.importorskip("pybullet")
 pytest.importorskip("plotly")
 pytest.importorskip("matplotlib")
@@ -25,15 +25,13 @@ def demo(tmp_path_factory):
     from partwarp.demo import run_demo
 
     root = tmp_path_factory.mktemp("demo")
-    start = time.perf_counter()
     result = run_demo("mug-on-rack", n=1, out=root / "report", seed=0, progress=False,
                       cache_dir=root / "cache", **SMALL)
-    return result, root, time.perf_counter() - start
+    return result, root
 
 
 def test_a_small_demo_writes_an_offline_report_and_an_overview(demo):
-    result, root, seconds = demo
-    assert seconds < 60
+    result, root = demo
     assert result.report == root / "report" / "report.html" and result.overview.is_file()
     assert result.overview.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert result.cached == {"mug": False, "rack": False}
@@ -48,7 +46,7 @@ def test_a_small_demo_writes_an_offline_report_and_an_overview(demo):
 
 
 def test_the_success_table_holds_the_returned_summaries(demo):
-    result, _, _ = demo
+    result, _ = demo
     page = result.report.read_text()
     assert [s.method for s in result.summaries] == ["psw", "iw", "oracle"]
     for s in result.summaries:
@@ -65,26 +63,27 @@ def test_the_success_table_holds_the_returned_summaries(demo):
         assert ("success" if r.success else r.failure) in row
 
 
-def test_a_second_run_reads_the_cached_models_and_gives_the_same_results(demo):
+def test_a_second_run_reads_the_cached_models_and_gives_the_same_results(demo, monkeypatch):
     from partwarp.demo import run_demo
 
-    first, root, _ = demo
+    first, root = demo
+    monkeypatch.setattr("partwarp.cache.train_category", _refuse_training)
     again = run_demo("mug-on-rack", n=1, out=root / "again", seed=0, progress=False,
                      cache_dir=root / "cache", **SMALL)
     assert again.cached == {"mug": True, "rack": True}
     keep = ("trial", "method", "success", "failure", "penetration_m", "confidence")
     assert [[getattr(r, k) for k in keep] for r in again.results] == \
         [[getattr(r, k) for k in keep] for r in first.results]
-    assert again.timings["prepare_s"] < first.timings["prepare_s"]
+
+
+def _refuse_training(*args, **kwargs):
+    raise AssertionError("training started")
 
 
 @pytest.fixture
 def no_training(monkeypatch):
     """Any argument check must come before training: fail the test if it starts."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("training started")
-
-    monkeypatch.setattr("partwarp.demo.prepare", refuse)
+    monkeypatch.setattr("partwarp.demo.prepare", _refuse_training)
 
 
 @pytest.mark.parametrize("args, message", [
@@ -121,12 +120,13 @@ def _browser() -> str | None:
                                                 "google-chrome"))), None)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(_browser() is None, reason="no chromium, chromium-browser or google-chrome "
                     "on PATH for the screenshot test")
 def test_the_report_renders_its_3d_views_in_a_headless_browser(demo, tmp_path):
     import matplotlib.image
 
-    result, _, _ = demo
+    result, _ = demo
     shot = tmp_path / "shot.png"
     subprocess.run([_browser(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                     "--no-first-run", "--disable-background-networking",

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import time
+import functools
 
+import coacd
 import numpy as np
 import pytest
 import trimesh
@@ -127,20 +128,22 @@ def test_folder_import_builds_cached_collision_pieces(tmp_path):
     assert len(list((tmp_path / "cache").glob("*.npz"))) == 1
 
 
-def test_convex_pieces_are_cached_and_convex(tmp_path):
+def test_convex_pieces_are_cached_and_convex(tmp_path, monkeypatch):
     ell = trimesh.boolean.union([trimesh.creation.box([0.1, 0.02, 0.02]),
                                  trimesh.creation.box([0.02, 0.1, 0.02],
                                                       trimesh.transformations.translation_matrix(
                                                           [0.04, 0.04, 0.0]))],
                                 engine="manifold")
-    start = time.perf_counter()
     first = convex_pieces(ell, cache_dir=tmp_path, **FAST_COACD)
-    computed = time.perf_counter() - start
-    start = time.perf_counter()
-    second = convex_pieces(ell, cache_dir=tmp_path, **FAST_COACD)
-    cached = time.perf_counter() - start
     assert len(list(tmp_path.glob("*.npz"))) == 1
-    assert cached < 0.2 and cached < computed
+
+    @functools.wraps(coacd.run_coacd)  # its signature: the options are still checked
+    def refuse(*args, **kwargs):
+        raise AssertionError("CoACD ran again")
+
+    monkeypatch.setattr("coacd.run_coacd", refuse)  # the second call reads the cache
+    second = convex_pieces(ell, cache_dir=tmp_path, **FAST_COACD)
+    monkeypatch.undo()
     assert len(first) == len(second) >= 2  # an L is not convex
     for a, b in zip(first, second, strict=True):
         assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)

@@ -14,8 +14,23 @@ from scipy.spatial import ConvexHull, cKDTree
 from partwarp.objects import FAMILIES, BowlParams, MugParams, RackParams, get_family
 from partwarp.objects.base import PartObject
 
-SEEDS = 50
-CASES = [(family, dist) for family in FAMILIES for dist in FAMILIES[family].distributions]
+# Seeds per distribution. The draws cover each parameter's range, where a family's parts stop
+# being watertight or come off at the ends: 50 cover a wide (or narrow) range; each train range
+# lies inside the wide one and is at most 0.4 as long (some are fixed), so 20 draws sample it
+# more densely than 50 sample the wide one
+SEEDS = {"train": 20, "wide": 50, "narrow": 50}
+
+
+def _cases(slow: frozenset = frozenset()) -> list:
+    """(family, distribution) parameters; with --dist loadgroup one worker runs a family's tests
+    and builds their objects once."""
+    return [pytest.param(family, dist, marks=[_group(family)] + [pytest.mark.slow] * (
+        (family, dist) in slow)) for family in FAMILIES for dist in FAMILIES[family].distributions]
+
+
+def _group(family: str) -> pytest.MarkDecorator:
+    return pytest.mark.xdist_group(f"objects-{family}")
+
 
 # (host part, attached part, frames whose origins sit on the host's surface where they join)
 ATTACHMENTS = {
@@ -31,11 +46,12 @@ ATTACHMENTS = {
 
 @cache
 def objects(family: str, dist: str) -> tuple[PartObject, ...]:
-    return tuple(get_family(family).sample_many(dist, SEEDS, seed=1234))
+    return tuple(get_family(family).sample_many(dist, SEEDS[dist], seed=1234))
 
 
-@pytest.mark.parametrize(("family", "dist"), CASES)
-def test_fifty_seeds_give_valid_attached_objects_in_range(family, dist):
+@pytest.mark.parametrize(("family", "dist"), _cases(slow=frozenset({("teapot", "wide"),
+                                                                     ("watering_can", "wide")})))
+def test_every_seed_gives_valid_attached_objects_in_range(family, dist):
     """Every part a watertight solid with convex pieces, parameters in their documented ranges,
     and attached parts running into their host without a gap but not grossly inside it."""
     ranges = FAMILIES[family].distributions[dist]
@@ -70,8 +86,17 @@ def _assert_attached(obj: PartObject, host: str, attached: str, joints: tuple[st
         f"{obj.category}: {attached} shares {shared / b.volume:.0%} of its volume with {host}")
     if joints:
         origins = np.array([obj.frames[j][:3, 3] for j in joints])
-        gap = trimesh.proximity.closest_point(a, origins)[1]
+        gap = _surface_distance(a, origins)
         assert gap.max() < 1e-3, f"{attached} joint {gap.max() * 1e3:.2f} mm off {host}"
+
+
+def _surface_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Distance from a few points to a mesh's surface, exactly: to the nearest point of every
+    triangle (for two points, cheaper than the rtree trimesh.proximity builds per mesh)."""
+    triangles = np.tile(mesh.triangles, (len(points), 1, 1))
+    repeated = np.repeat(points, len(mesh.faces), axis=0)
+    nearest = trimesh.triangles.closest_point(triangles, repeated)
+    return np.linalg.norm(nearest - repeated, axis=1).reshape(len(points), -1).min(axis=1)
 
 
 def _distance_to_pieces(points: np.ndarray, pieces) -> np.ndarray:
@@ -89,7 +114,7 @@ def _distance_to_pieces(points: np.ndarray, pieces) -> np.ndarray:
     return dist
 
 
-@pytest.mark.parametrize(("family", "dist"), CASES)
+@pytest.mark.parametrize(("family", "dist"), _cases())
 def test_collision_pieces_cover_the_part(family, dist):
     rng = np.random.default_rng(0)
     for obj in objects(family, dist)[:4]:
@@ -99,7 +124,7 @@ def test_collision_pieces_cover_the_part(family, dist):
             assert covered >= 0.95, f"{family}/{dist} {name}: pieces cover {covered:.1%}"
 
 
-@pytest.mark.parametrize("family", list(FAMILIES))
+@pytest.mark.parametrize("family", [pytest.param(f, marks=_group(f)) for f in FAMILIES])
 def test_wide_goes_outside_train(family):
     train = FAMILIES[family].distributions["train"]
     defaults = {f.name: f.default for f in dataclasses.fields(FAMILIES[family].params_type)}
@@ -108,9 +133,11 @@ def test_wide_goes_outside_train(family):
         out = [k for k, v in obj.params.items()
                if not (train[k].contains(v) if k in train else np.isclose(v, defaults[k]))]
         outside += bool(out)
-    assert outside >= 0.8 * SEEDS, f"only {outside}/{SEEDS} wide {family}s leave train"
+    seeds = SEEDS["wide"]
+    assert outside >= 0.8 * seeds, f"only {outside}/{seeds} wide {family}s leave train"
 
 
+@_group("mug")
 def test_mug_geometry_matches_its_parameters():
     for obj in objects("mug", "wide")[:10]:
         p = MugParams(**obj.params)
@@ -123,6 +150,7 @@ def test_mug_geometry_matches_its_parameters():
         assert wall.min() + p.handle_reach - 1e-3 < outermost < wall.max() + p.handle_reach
 
 
+@_group("mug")
 def test_handle_opening_frame_runs_through_the_hole():
     for obj in objects("mug", "wide")[:10]:
         frame = obj.frames["handle_opening"]
@@ -135,6 +163,7 @@ def test_handle_opening_frame_runs_through_the_hole():
         assert hit.all()
 
 
+@_group("rack")
 def test_rack_peg_frames_follow_the_branch():
     for obj in objects("rack", "wide")[:10]:
         p = RackParams(**obj.params)
@@ -145,6 +174,7 @@ def test_rack_peg_frames_follow_the_branch():
         assert d[0] < 1e-6, "peg tip frame is not on the branch's end"
 
 
+@_group("rack")
 def test_narrow_racks_have_steep_pegs_close_to_the_trunk():
     for obj in objects("rack", "narrow"):
         assert obj.params["peg_angle"] >= 50
@@ -152,6 +182,7 @@ def test_narrow_racks_have_steep_pegs_close_to_the_trunk():
         assert np.hypot(tip[0], tip[1]) < 0.085  # the tip stands less than 8.5 cm off the axis
 
 
+@_group("teapot")
 def test_bowl_and_spout_frames():
     for obj in objects("bowl", "wide")[:5]:
         p = BowlParams(**obj.params)
@@ -173,6 +204,7 @@ def test_same_seed_same_object_and_series_is_prefix_stable():
     assert not np.array_equal(a[0].parts["body"].mesh.vertices, a[1].parts["body"].mesh.vertices)
 
 
+@_group("mug")
 def test_sampled_points_lie_on_parts_and_follow_area():
     obj = objects("mug", "train")[0]
     clouds = obj.sample_points(3000, np.random.default_rng(5))

@@ -8,7 +8,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from partwarp.category import train_category
 from partwarp.geometry import (
     invert_pose,
     line_distance,
@@ -40,6 +39,8 @@ from partwarp.skill.placement import (
 )
 from partwarp.skill.selection import select_relations
 
+pytestmark = pytest.mark.xdist_group("skill")  # one worker sets the module's fixtures up
+
 
 def _pose(yaw: float, x: float, y: float) -> np.ndarray:
     return make_pose(yaw_matrix(yaw), [x, y, 0.0])
@@ -52,9 +53,9 @@ def objects():
 
 
 @pytest.fixture(scope="module")
-def models(objects):
+def models(objects, trainer):
     rng = np.random.default_rng(0)
-    return tuple(train_category(objs, rng, n_points=1000, cpd_points=200) for objs in objects)
+    return tuple(trainer(objs, rng, n_points=1000, cpd_points=200) for objs in objects)
 
 
 @pytest.fixture(scope="module")
@@ -235,7 +236,7 @@ def test_transfer_to_own_objects_in_new_poses_reproduces_demo(demo, skills):
     assert np.median(errors[:, 1]) < 4.0, errors
 
 
-def test_psw_hangs_a_higher_handle_on_the_peg_and_records_iw(skills, record_property):
+def test_psw_hangs_a_higher_handle_on_the_peg_nearer_than_iw(skills, record_property):
     # the demo mug's handle centre is at 0.5-0.58 of the height; this one's at 0.7
     mug = build_mug(MugParams(handle_center=0.7, handle_span=0.4))
     rack = get_family("rack").sample_many("train", 5, 0)[1]
@@ -253,7 +254,9 @@ def test_psw_hangs_a_higher_handle_on_the_peg_and_records_iw(skills, record_prop
     peg_radius = parent.sizes["peg_radius"]
     # PSW: the handle's opening (half width about 9 mm) stays threaded on the peg
     assert distances["psw"] < peg_radius + 0.005, distances
-    print(f"opening centre to peg axis: {distances}")
+    # IW warps the whole mug and misses where the handle moved: with these test-size models
+    # measured 9.4 mm against PSW's 6.3 mm
+    assert distances["psw"] < distances["iw"] - 0.002, distances
 
 
 def test_demonstration_round_trips_through_its_file(demo, tmp_path):
