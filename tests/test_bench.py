@@ -167,7 +167,7 @@ def two_demo_run(two_demos, tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("bench-two-demos")
+@pytest.mark.xdist_group("bench-bowl-on-mug")  # its first demonstration's models are the bench's
 def test_trials_are_split_among_the_demonstrations_and_summarised_per_demonstration(
         two_demos, two_demo_run):
     out, results = two_demo_run
@@ -191,7 +191,7 @@ def test_trials_are_split_among_the_demonstrations_and_summarised_per_demonstrat
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("bench-two-demos")
+@pytest.mark.xdist_group("bench-bowl-on-mug")  # its first demonstration's models are the bench's
 def test_an_interrupted_run_over_demonstrations_resumes_to_the_same_results(
         tmp_path, two_demos, two_demo_run):
     whole_file, whole = two_demo_run
