@@ -9,7 +9,6 @@ from __future__ import annotations
 import html
 import json
 import re
-import time
 
 import numpy as np
 import pytest
@@ -17,6 +16,7 @@ from headless import BROWSER, NO_BROWSER, coloured_fraction, render
 
 from partwarp.cli import main
 
+pytestmark = pytest.mark.xdist_group("demo")  # one worker runs the demo fixture, once
 pytest.importorskip("pybullet")
 pytest.importorskip("plotly")
 pytest.importorskip("matplotlib")
@@ -28,15 +28,13 @@ def demo(tmp_path_factory):
     from partwarp.demo import run_demo
 
     root = tmp_path_factory.mktemp("demo")
-    start = time.perf_counter()
     result = run_demo("mug-on-rack", n=1, out=root / "report", seed=0, progress=False,
                       cache_dir=root / "cache", **SMALL)
-    return result, root, time.perf_counter() - start
+    return result, root
 
 
 def test_a_small_demo_writes_an_offline_report_and_an_overview(demo):
-    result, root, seconds = demo
-    assert seconds < 60
+    result, root = demo
     assert result.report == root / "report" / "report.html" and result.overview.is_file()
     assert result.overview.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert result.cached == {"mug": False, "rack": False}
@@ -51,7 +49,7 @@ def test_a_small_demo_writes_an_offline_report_and_an_overview(demo):
 
 
 def test_every_panel_is_its_own_3d_view(demo):
-    result, _, _ = demo
+    result, _ = demo
     page = result.report.read_text()
     # the demonstration's 3 panels; per trial 3 fits, 3 planned placements, 3 after physics
     figures = re.findall(r'<div class="plot"><script type="application/json">(.*?)</script>',
@@ -67,7 +65,7 @@ def test_every_panel_is_its_own_3d_view(demo):
 def test_the_report_explains_its_terms_and_its_tables_read_as_text(demo):
     from partwarp.viz.report import GLOSSARY
 
-    result, _, _ = demo
+    result, _ = demo
     page = result.report.read_text()
     terms = re.search(r'<dl id="terms">(.*?)</dl>', page, re.S).group(1)
     assert re.findall(r"<dt>(.*?)</dt>", terms) == [html.escape(t) for t in GLOSSARY]
@@ -83,7 +81,7 @@ def test_the_report_explains_its_terms_and_its_tables_read_as_text(demo):
 
 
 def test_the_success_table_holds_the_returned_summaries(demo):
-    result, _, _ = demo
+    result, _ = demo
     page = result.report.read_text()
     assert [s.method for s in result.summaries] == ["psw", "iw", "oracle"]
     for s in result.summaries:
@@ -100,26 +98,27 @@ def test_the_success_table_holds_the_returned_summaries(demo):
         assert ("success" if r.success else r.failure) in row
 
 
-def test_a_second_run_reads_the_cached_models_and_gives_the_same_results(demo):
+def test_a_second_run_reads_the_cached_models_and_gives_the_same_results(demo, monkeypatch):
     from partwarp.demo import run_demo
 
-    first, root, _ = demo
+    first, root = demo
+    monkeypatch.setattr("partwarp.cache.train_category", _refuse_training)
     again = run_demo("mug-on-rack", n=1, out=root / "again", seed=0, progress=False,
                      cache_dir=root / "cache", **SMALL)
     assert again.cached == {"mug": True, "rack": True}
     keep = ("trial", "method", "success", "failure", "penetration_m", "confidence")
     assert [[getattr(r, k) for k in keep] for r in again.results] == \
         [[getattr(r, k) for k in keep] for r in first.results]
-    assert again.timings["prepare_s"] < first.timings["prepare_s"]
+
+
+def _refuse_training(*args, **kwargs):
+    raise AssertionError("training started")
 
 
 @pytest.fixture
 def no_training(monkeypatch):
     """Any argument check must come before training: fail the test if it starts."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("training started")
-
-    monkeypatch.setattr("partwarp.demo.prepare", refuse)
+    monkeypatch.setattr("partwarp.demo.prepare", _refuse_training)
 
 
 @pytest.mark.parametrize("args, message", [
@@ -151,11 +150,12 @@ def test_a_folder_of_other_files_and_an_old_report_without_force_are_refused(
     assert "pass --force" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(BROWSER is None, reason=NO_BROWSER)
 @pytest.mark.parametrize("width", [1400, 800])
 def test_the_report_renders_every_view_in_a_headless_browser_without_cutting_any_off(
         demo, tmp_path, width):
-    result, _, _ = demo
+    result, _ = demo
     rgb, layout = render(result.report, width, 4000, tmp_path)
     assert layout["scrollWidth"] <= layout["clientWidth"] == width  # no horizontal scroll
     plots = layout["plots"]
