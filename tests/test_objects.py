@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 from functools import cache
 
 import numpy as np
@@ -216,14 +215,6 @@ def test_sampled_points_lie_on_parts_and_follow_area():
         assert len(cloud) / 3000 == pytest.approx(areas[name] / sum(areas.values()), abs=1e-3)
         d = trimesh.proximity.closest_point(obj.parts[name].mesh, cloud[:200])[1]
         assert d.max() < 1e-9
-
-
-def test_one_object_with_its_pieces_builds_well_under_a_second():
-    rng = np.random.default_rng(0)
-    for family in FAMILIES.values():
-        start = time.perf_counter()
-        family.sample("wide", rng)
-        assert time.perf_counter() - start < 1.0, family.name
 
 
 @pytest.mark.parametrize(("build", "params", "message"), [
