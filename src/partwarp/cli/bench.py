@@ -9,8 +9,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from partwarp.cli.options import add_seed_option
-from partwarp.conventions import OutputExistsError, check_writable
+from partwarp.cli.options import add_seed_option, check_output
+from partwarp.conventions import check_writable
 from partwarp.objects.base import PartObject
 
 if TYPE_CHECKING:
@@ -76,12 +76,11 @@ def _bench(args: argparse.Namespace) -> int:
     from partwarp.cache import ModelCache
 
     config = _config(args)
-    for path in (args.out, args.json, args.report):
-        if path is not None:
-            check_writable(path)
+    if args.out is not None:  # resumed, not refused, when it exists
+        check_writable(args.out)
     for path in (args.json, args.report):
-        if path is not None and path.exists() and not args.force:
-            raise OutputExistsError(f"{path} exists")
+        if path is not None:
+            check_output(path, args.force)
     if args.out is not None and args.out.exists():
         _say(args, _resuming(args.out, config))
     train, test = (_load_all(specs, args.up, args.scale)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from partwarp.cli.options import add_seed_option
+from partwarp.cli.options import add_seed_option, check_output
 from partwarp.clouds import CLOUD_EXTENSIONS
 from partwarp.conventions import OutputExistsError, check_writable
 from partwarp.objects import FAMILIES, get_family
@@ -186,9 +186,7 @@ def _show(args: argparse.Namespace) -> int:
     suffix = args.out.suffix.lower()
     if suffix not in (".png", ".html"):
         raise ValueError(f"--out must end in .png or .html, got {args.out.name!r}")
-    check_writable(args.out)
-    if args.out.exists() and not args.force:
-        raise FileExistsError(f"{args.out} exists; pass --force to overwrite it")
+    check_output(args.out, args.force)
     objects: list[PartObject] = []
     titles: list[str] = []
     for source in args.sources:

@@ -9,8 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from partwarp.cli.options import add_seed_option
-from partwarp.conventions import check_writable
+from partwarp.cli.options import add_seed_option, check_output
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
@@ -81,17 +80,11 @@ def _camera(text: str) -> tuple[float, float, float]:
     return xyz
 
 
-def _refuse_existing(path: Path, force: bool) -> None:
-    check_writable(path)
-    if path.exists() and not force:
-        raise FileExistsError(f"{path} exists; pass --force to overwrite it")
-
-
 def _demo(args: argparse.Namespace) -> int:
     from partwarp.objects import get_family
     from partwarp.tasks import get_task, sample_scene
 
-    _refuse_existing(args.out, args.force)
+    check_output(args.out, args.force)
     task = get_task(args.task)
     rng = np.random.default_rng(args.seed)
     scene = sample_scene(get_family(task.child).sample("train", rng),
@@ -139,7 +132,7 @@ def _load_model(folder: Path, category: str):
 def _learn(args: argparse.Namespace) -> int:
     from partwarp.skill import learn_skill
 
-    _refuse_existing(args.out, args.force)
+    check_output(args.out, args.force)
     demo = _load_demo(args)
     if args.camera:
         demo = dataclasses.replace(demo, viewpoints=tuple(_camera(t) for t in args.camera))
@@ -184,7 +177,7 @@ def _transfer(args: argparse.Namespace) -> int:
     from partwarp.skill import Skill, transfer
     from partwarp.skill.learned import FORMAT_NAME, FORMAT_VERSION, SkillFileError
 
-    _refuse_existing(args.out, args.force)
+    check_output(args.out, args.force)
     views = np.array([_camera(text) for text in args.camera]).reshape(-1, 3)
     meta, _ = read_npz(args.skill, FORMAT_NAME, FORMAT_VERSION, error=SkillFileError)
     folder = args.models or Path(meta.get("info", {}).get("models", ""))
