@@ -121,6 +121,12 @@ def no_viewpoints() -> np.ndarray:
     return np.zeros((0, 3))
 
 
+def as_viewpoints(views: ArrayLike | None) -> np.ndarray:
+    """Camera positions as a checked (k, 3) float64 array; None or an empty sequence: (0, 3)."""
+    arr = np.asarray(() if views is None else views, dtype=np.float64)
+    return check_points(arr.reshape(0, 3) if arr.size == 0 else arr, "viewpoints", min_points=0)
+
+
 @dataclass(frozen=True, eq=False)
 class Observation:
     """What was seen of one object: segmented ``clouds`` (part -> (n, 3) world points; a part
@@ -135,9 +141,8 @@ class Observation:
         clouds = {}
         for name, cloud in self.clouds.items():
             clouds[name] = check_points(cloud, f"the cloud of part {name!r}", min_points=0)
-        views = np.asarray(self.viewpoints, dtype=np.float64).reshape(-1, 3)
         object.__setattr__(self, "clouds", clouds)
-        object.__setattr__(self, "viewpoints", check_points(views, "viewpoints", min_points=0))
+        object.__setattr__(self, "viewpoints", as_viewpoints(self.viewpoints))
 
     def moved(self, pose: np.ndarray) -> Observation:
         """The same view of the object moved rigidly by ``pose`` (4, 4), its cameras with it."""

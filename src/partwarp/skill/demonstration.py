@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.fileformat import FormatError, read_npz, write_npz
 from partwarp.geometry import check_points, check_pose, invert_pose, make_pose, rotation_angle
-from partwarp.observation import Observation, no_viewpoints
+from partwarp.observation import Observation, as_viewpoints, no_viewpoints
 
 FORMAT_NAME = "partwarp.demonstration"
 FORMAT_VERSION = 1
@@ -69,8 +69,7 @@ class Demonstration:
         a = np.asarray(self.approach, dtype=np.float64)
         if a.shape != (3,) or not np.isclose(np.linalg.norm(a), 1.0, atol=1e-6):
             raise ValueError(f"approach must be a unit 3-vector, got {self.approach!r}")
-        views = np.asarray(self.viewpoints, dtype=np.float64).reshape(-1, 3)
-        object.__setattr__(self, "viewpoints", check_points(views, "viewpoints", min_points=0))
+        object.__setattr__(self, "viewpoints", as_viewpoints(self.viewpoints))
 
     def observations(self) -> tuple[Observation, Observation]:
         """The child and the parent at their start poses, as the cameras saw them."""

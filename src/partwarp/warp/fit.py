@@ -36,7 +36,8 @@ from numpy.typing import ArrayLike
 from threadpoolctl import threadpool_limits
 
 from partwarp.conventions import Mode, RandomLike, as_generator, check_mode
-from partwarp.geometry import check_cloud, check_points, make_pose, transform_points
+from partwarp.geometry import check_cloud, make_pose, transform_points
+from partwarp.observation import as_viewpoints
 from partwarp.warp.coarse import Groups, coarse_align, start_rotations
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
@@ -132,8 +133,7 @@ def fit_shape(
     mode = check_mode(mode)
     rng = as_generator(rng)
     cloud = check_cloud(cloud, "observed cloud", min_points=opt.min_points)
-    views = check_points(np.zeros((0, 3)) if viewpoints is None else viewpoints, "viewpoints",
-                         min_points=0)
+    views = as_viewpoints(viewpoints)
     if len(views) and not model.has_mesh:
         raise ValueError("fitting with viewpoints needs outward normals: a model trained from "
                          "meshes, not point sets")
