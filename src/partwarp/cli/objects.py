@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -41,10 +43,14 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                          "with one mesh per part; writes the parts so you can check them")
     imp.add_argument("source", type=Path, help="mesh file, or folder with <part>.obj|ply|stl|glb")
     imp.add_argument("--category", required=True, help="object category, e.g. mug or rack")
-    imp.add_argument("--up", default="z", choices=_UP_AXES,
-                     help="the source's up axis (ShapeNet meshes are y-up; default %(default)s)")
-    imp.add_argument("--scale", type=float, default=1.0, help="factor that converts to metres "
-                     "(default %(default)s)")
+    imp.add_argument("--up", default="auto", choices=("auto", *_UP_AXES),
+                     help="the source's up axis (ShapeNet meshes are y-up); auto: detected from "
+                     "the geometry (a mug's or bowl's opening, a rack's trunk, a teapot's lid), "
+                     "a given axis is refused where the geometry clearly disagrees; write "
+                     "--up=-y for a negative one (default "
+                     "%(default)s)")
+    imp.add_argument("--scale", type=float, default=1.0, help="factor that converts to metres; "
+                     "sizes implausible for the category are refused (default %(default)s)")
     imp.add_argument("--no-collision", action="store_true",
                      help="skip the convex decomposition of collision pieces")
     imp.add_argument("--out", type=Path, required=True, help="output folder")
@@ -123,22 +129,48 @@ def _sample(args: argparse.Namespace) -> int:
 
 def _import(args: argparse.Namespace) -> int:
     from partwarp.objects.importing import import_mesh, load_part_folder
+    from partwarp.objects.plausible import ImplausibleSizeError
     from partwarp.objects.saved import save_object
+    from partwarp.objects.upright import UpAxisError
 
     if not args.source.exists():
         raise FileNotFoundError(f"{args.source} does not exist")
     check_writable(args.out, folder=True)
     options = {"up": args.up, "scale": args.scale, "collision": not args.no_collision}
-    if args.source.is_dir():
-        obj = load_part_folder(args.source, category=args.category, **options)
-    else:
-        obj = import_mesh(args.source, args.category, **options)
-    save_object(obj, args.out, overwrite=args.force)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            if args.source.is_dir():
+                obj = load_part_folder(args.source, category=args.category, **options)
+            else:
+                obj = import_mesh(args.source, args.category, **options)
+        except ImplausibleSizeError as err:
+            raise ValueError(f"{err}; pass --scale {err.factor:g}") from err
+        except UpAxisError as err:
+            hint = f"--up {err.detected}" if err.detected else f"--up {'|'.join(_UP_AXES)}"
+            raise ValueError(f"{err}; pass {hint}") from err
+    save_object(obj, args.out, overwrite=args.force)  # only once every check has passed
+    for warning in caught:
+        print(f"partwarp: warning: {warning.message}", file=sys.stderr)
+    _print_checks(obj)
     for name, part in obj.parts.items():
         print(f"  {name}: {len(part.mesh.faces)} faces, watertight={part.mesh.is_watertight}, "
               f"{len(part.pieces)} collision pieces")
     print(f"wrote {obj.category} with parts {', '.join(obj.part_names)} to {args.out}")
     return 0
+
+
+def _print_checks(obj: PartObject) -> None:
+    """The size, up axis and split statistics that the import recorded in ``obj.params``."""
+    p = obj.params
+    how = f"detected: {p['up_evidence']}" if p["up_detected"] else p["up_evidence"]
+    print(f"  size {' x '.join(f'{v:.1f}' for v in p['size_cm'])} cm (x, y, z upright, scale "
+          f"{p['scale']:g}); the file's up axis: {p['up']} ({how})")
+    if "segmentation" in p:
+        s = p["segmentation"]
+        print(f"  {s['part']}: {100 * s['area_share']:.1f}% of the area, "
+              f"{s['azimuth_span_deg']:.0f} deg around the axis, "
+              f"{100 * s['protruding_share']:.0f}% standing out of the body")
 
 
 def _observe(args: argparse.Namespace) -> int:

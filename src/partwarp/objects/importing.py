@@ -2,42 +2,43 @@
 
 Mesh import (``load_mesh``) reads one file, turns it upright (+z up), scales it to metres and
 repairs it (:mod:`partwarp.objects.repair`); it never refuses a mesh only because it is not
-watertight. ``load_part_folder`` reads one file per part, ``import_mesh`` splits one mesh with
-a geometric segmenter (:mod:`partwarp.objects.segment`), ``load_objects`` reads a folder of
-either.
+watertight, but refuses an empty, degenerate or flat one. ``load_part_folder`` reads one file
+per part, ``import_mesh`` splits one mesh with a geometric segmenter
+(:mod:`partwarp.objects.segment`), ``load_objects`` reads a folder of either. The two object
+readers check the object: its size must be plausible for the category
+(:mod:`partwarp.objects.plausible`), its up axis is detected from the geometry or checked
+against it (:mod:`partwarp.objects.upright`), and a split that looks wrong gets a warning.
+What they found is in the object's ``params``: ``up`` (the file's axis that became +z),
+``up_detected``, ``up_evidence``, ``scale``, ``size_cm`` (upright bounding box) and, for a
+split mesh, ``segmentation`` (:class:`partwarp.objects.segment.SegmentStats`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
 
 from partwarp.objects.base import Part, PartObject
 from partwarp.objects.convex import convex_pieces
+from partwarp.objects.plausible import check_size, segmentation_warnings
 from partwarp.objects.registry import FAMILIES
 from partwarp.objects.repair import repair_mesh
-from partwarp.objects.segment import SEGMENTERS, segment_mesh
+from partwarp.objects.segment import SEGMENTERS, segment_mesh, segment_stats
+from partwarp.objects.upright import AUTO, UpAxis, resolve_up, up_rotation
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".off")
 
 BASE_HEIGHT_FRACTION = 0.005
 """Vertices within this fraction of the height above the lowest one form the object's base."""
 
-# Rotation that takes the named source up axis to +z (the smallest rotation; -z flips about x).
-# For "y" this is +90 deg about x: (x, y, z) -> (x, -z, y).
-_UP_ROTATIONS = {
-    "z": Rotation.identity(),
-    "-z": Rotation.from_euler("x", 180, degrees=True),
-    "y": Rotation.from_euler("x", 90, degrees=True),
-    "-y": Rotation.from_euler("x", -90, degrees=True),
-    "x": Rotation.from_euler("y", -90, degrees=True),
-    "-x": Rotation.from_euler("y", 90, degrees=True),
-}
+FLAT_RATIO = 1e-6
+"""A mesh whose thinnest spread is below this fraction of its widest is flat (degenerate)."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -54,8 +55,10 @@ def load_mesh(path: str | Path, *, up: str = "z", scale: float = 1.0) -> trimesh
     :func:`partwarp.objects.repair.repair_mesh`; the result may still be open
     (``is_watertight`` False), which is accepted.
 
-    Raises ValueError naming the file when it is missing, not a readable mesh, has no faces or
-    has NaN / inf vertices, or when ``up`` / ``scale`` are invalid.
+    Raises ValueError naming the file when it is missing, not a readable mesh, has no faces,
+    has NaN / inf vertices, only zero-area faces or all its vertices in one plane, or when
+    ``up`` / ``scale`` are invalid (``up`` is one of the six axes: detecting it needs the
+    category, :func:`import_mesh` and :func:`load_part_folder` do).
     """
     path = Path(path)
     rotation = up_rotation(up)
@@ -79,14 +82,15 @@ def load_mesh(path: str | Path, *, up: str = "z", scale: float = 1.0) -> trimesh
         bad = int((~np.isfinite(vertices)).any(axis=1).sum())
         raise ValueError(f"{path}: {bad} vertices have NaN or inf coordinates")
     vertices = rotation.apply(vertices) * scale
-    return repair_mesh(trimesh.Trimesh(vertices, loaded.faces, process=False))
-
-
-def up_rotation(up: str) -> Rotation:
-    """The rotation taking the source up axis ``up`` (e.g. ``"y"``, ``"-x"``) onto +z."""
-    if up not in _UP_ROTATIONS:
-        raise ValueError(f"up must be one of {sorted(_UP_ROTATIONS)}, got {up!r}")
-    return _UP_ROTATIONS[up]
+    raw = trimesh.Trimesh(vertices, loaded.faces, process=False)
+    if not (raw.area_faces > 0).any():
+        raise ValueError(f"{path}: degenerate mesh: all {len(raw.faces)} faces have zero area")
+    mesh = repair_mesh(raw)
+    spread = np.linalg.svd(mesh.vertices - mesh.vertices.mean(axis=0), compute_uv=False)
+    if spread[2] <= FLAT_RATIO * spread[0]:
+        raise ValueError(f"{path}: flat mesh: all its vertices lie in one plane (an object "
+                         "needs a volume)")
+    return mesh
 
 
 def base_center(meshes: list[trimesh.Trimesh]) -> np.ndarray:
@@ -107,7 +111,7 @@ def base_center(meshes: list[trimesh.Trimesh]) -> np.ndarray:
 # Part-labelled objects from users' files
 
 
-def load_objects(folder: str | Path, category: str, *, up: str = "z",
+def load_objects(folder: str | Path, category: str, *, up: str = AUTO,
                  scale: float = 1.0) -> list[PartObject]:
     """Every object in ``folder``: sub-folders of part meshes, then single mesh files.
 
@@ -126,7 +130,7 @@ def load_objects(folder: str | Path, category: str, *, up: str = "z",
     return objects
 
 
-def load_part_folder(path: str | Path, category: str | None = None, *, up: str = "z",
+def load_part_folder(path: str | Path, category: str | None = None, *, up: str = AUTO,
                      scale: float = 1.0, recenter: bool = True, collision: bool = True,
                      cache_dir: str | Path | None = None) -> PartObject:
     """An object from a folder holding one mesh file per part (part name = file stem).
@@ -136,8 +140,10 @@ def load_part_folder(path: str | Path, category: str | None = None, *, up: str =
     be present (one ValueError lists the missing and the found parts) and other mesh files
     are ignored with a warning; parts then follow the family's order, otherwise the files'
     sorted order. Files that are not meshes (by suffix, e.g. ``.mtl``, ``.json``) are ignored.
-    ``up`` and ``scale`` are as in :func:`load_mesh`. ``recenter`` moves all parts by one
-    translation so the origin is at the centre of the base (:func:`base_center`).
+    ``up`` (default ``"auto"``: detected) and ``scale`` are as in :func:`load_mesh`; the object
+    is checked as the module doc says (ValueError, or its subclasses
+    ``plausible.ImplausibleSizeError`` and ``upright.UpAxisError``). ``recenter`` moves all
+    parts by one translation so the origin is at the centre of the base (:func:`base_center`).
     ``collision`` computes convex pieces per part (:func:`partwarp.objects.convex.convex_pieces`,
     cached in ``cache_dir``); without it parts have no pieces.
     """
@@ -167,11 +173,12 @@ def load_part_folder(path: str | Path, category: str | None = None, *, up: str =
         files = {p: files[p] for p in family.part_names}
     elif not files:
         raise ValueError(f"{folder}: no mesh files ({', '.join(MESH_SUFFIXES)})")
-    meshes = {name: load_mesh(file, up=up, scale=scale) for name, file in files.items()}
-    return _assemble(category, meshes, recenter, collision, cache_dir)
+    meshes = {name: load_mesh(file, up="z", scale=scale) for name, file in files.items()}
+    meshes, found = _upright(meshes, category, up, scale, str(folder))
+    return _recorded(_assemble(category, meshes, recenter, collision, cache_dir), found)
 
 
-def import_mesh(path: str | Path, category: str, *, up: str = "z", scale: float = 1.0,
+def import_mesh(path: str | Path, category: str, *, up: str = AUTO, scale: float = 1.0,
                 recenter: bool = True, collision: bool = True,
                 cache_dir: str | Path | None = None) -> PartObject:
     """An object from one mesh file, split into the category's parts.
@@ -179,7 +186,8 @@ def import_mesh(path: str | Path, category: str, *, up: str = "z", scale: float 
     Categories with a geometric segmenter (``partwarp.objects.segment.SEGMENTERS``: mug, rack)
     are split by it; a known family with a single part takes the whole mesh as that part.
     Other categories raise ValueError (use :func:`load_part_folder` with one file per part).
-    Arguments are as in :func:`load_part_folder`; the file is read by :func:`load_mesh`.
+    Arguments and checks are as in :func:`load_part_folder`; the file is read by
+    :func:`load_mesh`. A split that looks wrong (``plausible.segmentation_warnings``) warns.
     """
     family = FAMILIES.get(category)
     single_part = family is not None and len(family.part_names) == 1
@@ -189,10 +197,38 @@ def import_mesh(path: str | Path, category: str, *, up: str = "z", scale: float 
             f"{sorted(SEGMENTERS)}); put one mesh file per part in a folder and use "
             "load_part_folder"
         )
-    mesh = load_mesh(path, up=up, scale=scale)
-    meshes = ({family.part_names[0]: mesh} if family is not None and single_part
-              else segment_mesh(mesh, category))
-    return _assemble(category, meshes, recenter, collision, cache_dir)
+    name = family.part_names[0] if family is not None and single_part else "mesh"
+    upright, found = _upright({name: load_mesh(path, up="z", scale=scale)}, category, up, scale,
+                              str(path))
+    if name != "mesh":
+        return _recorded(_assemble(category, upright, recenter, collision, cache_dir), found)
+    meshes = segment_mesh(upright[name], category)
+    stats = segment_stats(meshes, category)
+    for line in segmentation_warnings(stats, category):
+        warnings.warn(f"{path}: the split into parts looks wrong: {line}", stacklevel=2)
+    found["segmentation"] = dataclasses.asdict(stats)
+    return _recorded(_assemble(category, meshes, recenter, collision, cache_dir), found)
+
+
+def _upright(meshes: Mapping[str, trimesh.Trimesh], category: str, up: str, scale: float,
+             name: str) -> tuple[dict[str, trimesh.Trimesh], dict[str, Any]]:
+    """Check the size, find or check the up axis and turn the file-frame ``meshes`` upright;
+    also return the record of what was found, for the object's params."""
+    box = trimesh.util.concatenate(list(meshes.values())).extents
+    check_size(box, category, name)
+    axis: UpAxis = resolve_up(meshes, category, up, name)
+    rotation = up_rotation(axis.up)
+    turned = {k: trimesh.Trimesh(rotation.apply(m.vertices), m.faces.copy(), process=False)
+              for k, m in meshes.items()}
+    size = trimesh.util.concatenate(list(turned.values())).extents
+    found = {"up": axis.up, "up_detected": axis.detected, "up_evidence": axis.evidence,
+             "scale": scale, "size_cm": [round(100 * float(e), 2) for e in size]}
+    return turned, found
+
+
+def _recorded(obj: PartObject, found: Mapping[str, Any]) -> PartObject:
+    """``obj`` with what the import found added to its params."""
+    return dataclasses.replace(obj, params={**obj.params, **found})
 
 
 def _assemble(category: str, meshes: Mapping[str, trimesh.Trimesh], recenter: bool,

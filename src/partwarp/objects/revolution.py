@@ -1,5 +1,8 @@
 """A body of revolution about the vertical axis fitted to points: the axis and the outer radius
-by height (steps 1-2 of :mod:`partwarp.objects.segment`'s rule, where they are described)."""
+by height (steps 1-2 of :mod:`partwarp.objects.segment`'s rule, where they are described), the
+outline's deviation from a circle by azimuth (a faceted, low-poly body), and how round points
+are about the vertical axis (:func:`non_roundness`, which tells a body's axis from the others).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
+from threadpoolctl import threadpool_limits
 
 from partwarp.geometry import check_points
 
@@ -16,6 +20,12 @@ ROUND_BIN_SHARE = 0.25  # share of the roundest height bins that give the first 
 RING_KEEP = 0.6  # share of a bin's outline kept in each round of its own circle fit
 TRIM_ROUNDS = 3  # fits of the axis, each without outline points far off their bin's circle
 TRIM_FACTOR, TRIM_MIN = 3.0, 0.0005  # drop residuals > max(TRIM_MIN, factor x median)
+# A sector's outline scale is this low quantile over the height bins of its radius over the
+# bin's: a protrusion crossing most bins of its sectors (a tall handle) does not pull it out.
+SECTOR_QUANTILE = 0.1
+# ... and a sector scaled out by more than a hexagon's corners (1 / cos 30 deg) is a protrusion
+# across all bins (a handle as tall as its cup), not a facet: it keeps scale 1
+FACET_MAX = 1.16
 
 
 @dataclass(frozen=True)
@@ -23,12 +33,15 @@ class RevolutionProfile:
     """A body of revolution about a vertical axis: axis position and outer radius by height.
 
     ``center``: (2,) xy of the axis. ``z_edges``: (N_BINS + 1,) bin edges. ``radius``:
-    (N_BINS,) outer radius per bin.
+    (N_BINS,) outer radius per bin. ``sector_scale``: (N_SECTORS,) the outline's radius by
+    azimuth sector over the bin's (about 1 for a round body, below 1 on the flat faces of a
+    faceted one), or None for a round outline.
     """
 
     center: np.ndarray
     z_edges: np.ndarray
     radius: np.ndarray
+    sector_scale: np.ndarray | None = None
 
     def radial_distance(self, points: np.ndarray) -> np.ndarray:
         """(n,) distance of (n, 3) points from the axis."""
@@ -38,6 +51,13 @@ class RevolutionProfile:
         """(n,) body radius at heights z (the radius of the bin holding each height)."""
         return self.radius[self.bin_of(z)]
 
+    def outline_radius(self, points: np.ndarray) -> np.ndarray:
+        """(n,) body radius at (n, 3) points' heights and azimuths (``sector_scale`` applied)."""
+        radius = self.radius_at(points[:, 2])
+        if self.sector_scale is None:
+            return radius
+        return radius * self.sector_scale[sector_of(points, self.center)]
+
     def bin_of(self, z: np.ndarray) -> np.ndarray:
         return height_bin_of(z, self.z_edges)
 
@@ -45,37 +65,75 @@ class RevolutionProfile:
         return float(np.median(self.radius))
 
 
-def fit_profile(points: np.ndarray) -> RevolutionProfile:
-    """Fit the body of revolution to (n, 3) upright points (steps 1-2 of the module doc)."""
+def fit_profile(points: np.ndarray, *, faceted: bool = False) -> RevolutionProfile:
+    """Fit the body of revolution to (n, 3) upright points (steps 1-2 of the module doc).
+
+    ``faceted`` also measures ``sector_scale`` (from points all around the body, e.g. a mesh's
+    surface samples; a partial view leaves sectors unseen, so clouds keep a round outline).
+    """
     points = check_points(points, min_points=10)
     z_edges = np.linspace(points[:, 2].min(), points[:, 2].max(), N_BINS + 1)
     outline, height_bin = _bin_outlines(points, z_edges)
-    center = _roundest_bins_center(outline, height_bin, points)
-    for _ in range(TRIM_ROUNDS):
-        residual = _circle_residuals(outline, height_bin, center)
-        keep = residual <= max(TRIM_MIN, TRIM_FACTOR * np.median(residual))
-        center = _fit_axis(outline[keep], height_bin[keep])
-    return RevolutionProfile(center, z_edges, _radius_profile(points, center, z_edges))
+    # hundreds of small least-squares fits: BLAS threads only cost time (10x on a busy machine)
+    with threadpool_limits(limits=1, user_api="blas"):
+        center = _roundest_bins_center(outline, height_bin, points)
+        for _ in range(TRIM_ROUNDS):
+            residual = _circle_residuals(outline, height_bin, center)
+            keep = residual <= max(TRIM_MIN, TRIM_FACTOR * np.median(residual))
+            center = _fit_axis(outline[keep], height_bin[keep])
+    table = sector_radii(points, center, z_edges)
+    radius = _radius_profile(table)
+    scale = None
+    if faceted:
+        ratio = table / radius[:, None]
+        seen = np.isfinite(ratio).any(axis=0)
+        scale = np.ones(N_SECTORS)
+        scale[seen] = np.nanquantile(ratio[:, seen], SECTOR_QUANTILE, axis=0)
+        scale[scale > FACET_MAX] = 1.0
+    return RevolutionProfile(center, z_edges, radius, scale)
 
 
-def _radius_profile(points: np.ndarray, center: np.ndarray, z_edges: np.ndarray) -> np.ndarray:
-    """(N_BINS,) body radius per height bin about the axis at ``center`` (step 2)."""
-    offset = points[:, :2] - center
-    radial = np.linalg.norm(offset, axis=1)
-    sector = ((np.arctan2(offset[:, 1], offset[:, 0]) + np.pi) / (2 * np.pi) * N_SECTORS)
-    sector = np.minimum(sector.astype(int), N_SECTORS - 1)
-    height_bin = height_bin_of(points[:, 2], z_edges)
-    cell = height_bin * N_SECTORS + sector
+def non_roundness(points: np.ndarray) -> float:
+    """How far (n, 3) points are from a body of revolution about the z axis: 0 for a round one.
+
+    Per height bin, the spread of the outline's radius over the azimuth sectors, (75th - 10th
+    percentile) / 75th, with empty sectors at radius 0; the median over the bins. A circle
+    gives about 0, a 12-sided polygon 0.03, a rectangle 0.2-0.3, an arc open on one side 1. The
+    75th percentile ignores a protrusion (a handle, a peg) that fills few sectors.
+    """
+    profile = fit_profile(points)
+    table = np.nan_to_num(sector_radii(points, profile.center, profile.z_edges), nan=0.0)
+    high, low = np.quantile(table, 0.75, axis=1), np.quantile(table, 0.1, axis=1)
+    spread = (high - low) / np.maximum(high, 1e-300)
+    return float(np.median(spread[high > 0]))
+
+
+def sector_radii(points: np.ndarray, center: np.ndarray, z_edges: np.ndarray) -> np.ndarray:
+    """(N_BINS, N_SECTORS) largest distance from the axis at ``center`` of the (n, 3) points
+    in each (height bin, azimuth sector) cell; NaN where a cell is empty."""
+    radial = np.linalg.norm(points[:, :2] - center, axis=1)
+    cell = height_bin_of(points[:, 2], z_edges) * N_SECTORS + sector_of(points, center)
     # the last index of each cell after sorting by (cell, radius) is its outermost point
     order = np.lexsort((radial, cell))
     last = order[np.r_[np.flatnonzero(np.diff(cell[order])), len(order) - 1]]
     cell_max = np.full(N_BINS * N_SECTORS, np.nan)
     cell_max[cell[last]] = radial[last]
-    cell_table = cell_max.reshape(N_BINS, N_SECTORS)
-    seen = np.isfinite(cell_table).sum(axis=1)
+    return cell_max.reshape(N_BINS, N_SECTORS)
+
+
+def sector_of(points: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """(n,) azimuth sector about the axis at ``center`` of (n, 3) points."""
+    offset = points[:, :2] - center
+    sector = (np.arctan2(offset[:, 1], offset[:, 0]) + np.pi) / (2 * np.pi) * N_SECTORS
+    return np.minimum(sector.astype(int), N_SECTORS - 1)
+
+
+def _radius_profile(table: np.ndarray) -> np.ndarray:
+    """(N_BINS,) body radius per height bin from its sectors' radii (step 2)."""
+    seen = np.isfinite(table).sum(axis=1)
     radius = np.full(N_BINS, np.nan)
     full = seen >= 0.5 * seen.max()
-    radius[full] = np.nanmedian(cell_table[full], axis=1)
+    radius[full] = np.nanmedian(table[full], axis=1)
     full_bins = np.flatnonzero(full)
     nearest = full_bins[np.abs(np.arange(N_BINS)[:, None] - full_bins).argmin(axis=1)]
     return radius[nearest]
