@@ -32,11 +32,12 @@ def test_up_axis_of_one_mesh_is_found_in_all_six_axes(family, dist):
         assert found.detected and found.up == up, f"{family} {up}: {found}"
 
 
-def test_up_axis_of_a_teapot_folder_is_the_lid_side():
-    teapot = FAMILIES["teapot"].sample("wide", np.random.default_rng(1))
+@pytest.mark.parametrize("family", ["teapot", "watering_can"])
+def test_up_axis_of_a_part_folder_is_the_lid_or_spout_side(family):
+    vessel = FAMILIES[family].sample("wide", np.random.default_rng(1))
     for up in ("y", "-x", "-z"):
-        parts = {name: in_file_frame(p.mesh, up) for name, p in teapot.parts.items()}
-        assert resolve_up(parts, "teapot").up == up
+        parts = {name: in_file_frame(p.mesh, up) for name, p in vessel.parts.items()}
+        assert resolve_up(parts, family).up == up
 
 
 def test_auto_import_of_a_y_up_file_comes_back_upright(tmp_path):

@@ -71,11 +71,19 @@ def test_duplicated_faces_get_the_labels_of_their_originals():
     assert area[mask[:half] != once].sum() <= 0.002 * area.sum()
 
 
-@pytest.mark.parametrize("open_part", ["bottom", "rim"])
-def test_a_handle_in_its_own_shell_on_an_open_cup_is_found_whole(open_part):
-    if open_part == "bottom":  # a tube: no floor, both ends open
+@pytest.mark.parametrize("cup_kind", ["no bottom", "open rim", "inner wall apart"])
+def test_a_handle_in_its_own_shell_on_an_open_cup_is_found_whole(cup_kind):
+    if cup_kind == "no bottom":  # a tube: no floor, both ends open
         cup = trimesh.creation.annulus(r_min=RADIUS - WALL, r_max=RADIUS, height=HEIGHT)
         cup.apply_translation([0, 0, HEIGHT / 2])
+    elif cup_kind == "inner wall apart":  # outer and inner surfaces as two closed shells
+        outer = trimesh.creation.cylinder(radius=RADIUS, height=HEIGHT, sections=64)
+        inner = trimesh.creation.cylinder(radius=RADIUS - WALL, height=HEIGHT - FLOOR,
+                                          sections=64)
+        outer.apply_translation([0, 0, HEIGHT / 2])
+        inner.apply_translation([0, 0, FLOOR + (HEIGHT - FLOOR) / 2])
+        inner.invert()
+        cup = trimesh.util.concatenate([outer, inner])
     else:  # a single-sided cup: one surface, open at the rim
         profile = np.array([[0.0, 0.0], [RADIUS, 0.0], [RADIUS, HEIGHT]])
         cup = trimesh.creation.revolve(profile, sections=48)

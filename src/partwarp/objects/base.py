@@ -35,7 +35,8 @@ class PartObject:
     ``frames`` holds task frames as (4, 4) poses in the object frame whose z-axis carries the
     meaning (e.g. ``handle_opening``: origin at the centre of the handle's hole, z along the axis
     through it). ``sizes`` holds task-relevant lengths in metres (e.g. ``rim_radius``).
-    ``params`` is the parameter record that built the object (empty for imported meshes).
+    ``params`` is the parameter record that built the object (for imported meshes: what the
+    import found, :mod:`partwarp.objects.importing`).
     """
 
     category: str

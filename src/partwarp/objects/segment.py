@@ -19,7 +19,8 @@ it), assumes the object is upright (+z along the body's axis) but not centred:
    (e.g. above the trunk, where only the peg is) borrow the nearest full bin's radius.
    Meshes only (seen all around): the outline may be a polygon (a low-poly, 12-sided cup),
    so each sector's radius is scaled by a low quantile over the bins of its cells' radius
-   over their bin's, which is below 1 on the flat faces and 1 at the corners.
+   over their bin's, which is below 1 on the flat faces and above 1 at the corners (a sector
+   scaled out past a hexagon's corners holds a protrusion as tall as the body and keeps 1).
 3. Labels, with hysteresis. Elements (cloud points; a mesh's surface samples and face
    centroids) farther from the axis than the outline + ``margin`` are protrusion seeds; those
    farther than the outline + ``grow_margin`` are candidates. The protrusion is the set of

@@ -98,7 +98,7 @@ def resolve_up(parts: Mapping[str, trimesh.Trimesh], category: str, up: str = AU
     roundness = np.array([non_roundness(_turned(body, line)) for line in "xyz"])
     order = np.argsort(roundness)
     line = "xyz"[order[0]]
-    sign, why = RULES[category](_turned_parts(parts, body, line), category)
+    sign, why = RULES[category](_turned_parts(parts, body, line, category), category)
     detected = line if sign >= 0 else f"-{line}"
     evidence = (f"round about {line} ({roundness[order[0]]:.2f} vs {roundness[order[1]]:.2f} "
                 f"about {'xyz'[order[1]]}); {why}")
@@ -198,10 +198,12 @@ def _body_points(parts: Mapping[str, trimesh.Trimesh], category: str) -> np.ndar
     return _samples(trimesh.util.concatenate(list(parts.values())))  # type: ignore[arg-type]
 
 
-def _turned_parts(parts: Mapping[str, trimesh.Trimesh], body: np.ndarray,
-                  line: str) -> dict[str, np.ndarray]:
-    """Every part's samples (and the body's as "body") with the axis ``line`` turned to +z."""
-    turned = {name: _turned(_samples(mesh), line) for name, mesh in parts.items()}
+def _turned_parts(parts: Mapping[str, trimesh.Trimesh], body: np.ndarray, line: str,
+                  category: str) -> dict[str, np.ndarray]:
+    """The samples of the body (as "body") and of each named part of the category, with the
+    axis ``line`` turned to +z."""
+    turned = {name: _turned(_samples(mesh), line) for name, mesh in parts.items()
+              if name in FAMILIES[category].part_names}
     turned["body"] = _turned(body, line)
     return turned
 
