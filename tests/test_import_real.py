@@ -46,6 +46,7 @@ def test_up_axis_and_size_of_every_real_object(folder):
         assert not caught, caught
 
 
+@pytest.mark.slow
 def test_real_mugs_stand_on_their_floor_and_their_handles_pass_the_checks():
     category, up, scale = KINDS["mugs"]
     found = []

@@ -43,7 +43,7 @@ _UP_ROTATIONS = {
     "-x": Rotation.from_euler("y", 90, degrees=True),
 }
 
-SAMPLES = 20000  # surface samples of the body that the rules read
+SAMPLES = 10000  # surface samples of the body that the rules read
 NEAR_AXIS = 0.5  # an opening's middle: within this fraction of the body's local radius
 MIN_GAP = 0.05  # an opening leaves at least this share of the height empty along the axis
 AXIS_MARGIN = 2.0  # auto: the next axis must be this many times less round than the best
