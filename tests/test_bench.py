@@ -264,8 +264,9 @@ def test_users_object_folders_run_end_to_end(tmp_path, world):
     psw, oracle = run_trial(bench, 0, world)
     assert psw.error is None and psw.success and psw.failure is None, psw
     assert psw.timings["transfer_s"] > 0 and psw.timings["check_s"] > 0
-    # folders keep no task frames: no expert pose, said so instead of guessed
-    assert oracle.failure == "error" and "task frames" in oracle.error
+    # the task frames measured on the imported meshes give the expert's placement
+    assert oracle.success and oracle.offset_m is not None, oracle
+    assert psw.child == {"source": "test/mug_0", "up": "z", "scale": 1.0}
 
 
 

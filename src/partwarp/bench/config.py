@@ -15,6 +15,7 @@ from partwarp.skill import METHODS
 from partwarp.tasks import get_task
 
 ORACLE = "oracle"
+UNAVAILABLE = "unavailable"  # the failure of a row that cannot run on its trial's objects
 
 
 @dataclass(frozen=True)
@@ -90,8 +91,10 @@ class BenchConfig:
 @dataclass(frozen=True, kw_only=True)
 class TrialResult:
     """One method on one trial. ``failure``: the success check's (None on success), or
-    ``"error"`` with the exception in ``error``; ``timings`` in seconds (``transfer_s`` is the
-    method's whole transfer); ``child`` / ``parent``: the test objects' parameters; ``demo``:
+    ``"error"`` with the exception in ``error``, or ``"unavailable"`` (the oracle on objects
+    without task frames; ``error`` says what they lack); ``timings`` in seconds
+    (``transfer_s`` is the method's whole transfer); ``child`` / ``parent``: the test objects'
+    parameters (an imported object's: its source file or folder); ``demo``:
     the demonstration whose skill placed it; ``offset_m``: how far the placement is from the
     task's ideal (:attr:`partwarp.tasks.Task.offset`; None without task frames)."""
 

@@ -11,14 +11,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from partwarp.bench.config import ORACLE, TrialResult
+from partwarp.bench.config import ORACLE, UNAVAILABLE, TrialResult
 
 
 @dataclass(frozen=True)
 class MethodSummary:
     """Success statistics of one row.
 
-    ``rate`` +- ``standard_error`` (binomial) over all trials; median transfer time (s) over
+    ``rate`` +- ``standard_error`` (binomial) over the trials it could run on (``trials``;
+    both None when there were none): ``unavailable`` counts those it could not (the oracle on
+    objects without task frames), left out of every statistic; median transfer time (s) over
     trials without error; failure reason -> count; ``rate_solvable``: the success rate on the
     trials where the oracle succeeded (None without an oracle row), which sets geometrically
     impossible object pairs aside; ``paper_rate``: the success rate with clipping judged as the
@@ -31,8 +33,8 @@ class MethodSummary:
     method: str
     trials: int
     successes: int
-    rate: float
-    standard_error: float
+    rate: float | None
+    standard_error: float | None
     median_transfer_s: float | None
     failures: Mapping[str, int]
     rate_solvable: float | None = None
@@ -41,6 +43,14 @@ class MethodSummary:
     worst_demo_rate: float | None = None
     demo_spread: float | None = None
     median_offset_m: float | None = None
+    unavailable: int = 0
+
+    def rate_cell(self) -> str:
+        """The success rate +- its standard error as a table shows it, or ``unavailable``."""
+        if self.rate is None or self.standard_error is None:
+            return UNAVAILABLE if self.unavailable else "-"
+        cell = f"{self.rate:.3f} +- {self.standard_error:.3f}"
+        return f"{cell} ({self.unavailable} {UNAVAILABLE})" if self.unavailable else cell
 
 
 def summarize(results: Sequence[TrialResult], rows: Sequence[str]) -> list[MethodSummary]:
@@ -50,23 +60,24 @@ def summarize(results: Sequence[TrialResult], rows: Sequence[str]) -> list[Metho
     demos = sorted({r.demo for r in results})
     summaries = []
     for row in rows:
-        mine = [r for r in results if r.method == row]
+        everyone = [r for r in results if r.method == row]
+        mine = [r for r in everyone if r.failure != UNAVAILABLE]
         n, k = len(mine), sum(r.success for r in mine)
         on_solved = [r.success for r in mine if r.trial in solved]
-        rate = k / n if n else math.nan
+        rate = k / n if n else None
         times = [r.timings["transfer_s"] for r in mine if "transfer_s" in r.timings]
         offsets = [r.offset_m for r in mine if r.offset_m is not None]
         per_demo = tuple(float(np.mean(s)) for d in demos
                          if (s := [r.success for r in mine if r.demo == d]))
         summaries.append(MethodSummary(
-            row, n, k, rate, math.sqrt(rate * (1 - rate) / n) if n else math.nan,
+            row, n, k, rate, math.sqrt(rate * (1 - rate) / n) if rate is not None else None,
             float(np.median(times)) if times else None,
             dict(Counter(r.failure for r in mine if r.failure).most_common()),
             float(np.mean(on_solved)) if has_oracle and on_solved else None,
             float(np.mean([r.paper_success for r in mine])) if n else None,
             per_demo, min(per_demo) if per_demo else None,
             float(np.std(per_demo)) if per_demo else None,
-            float(np.median(offsets)) if offsets else None))
+            float(np.median(offsets)) if offsets else None, len(everyone) - n))
     return summaries
 
 
@@ -78,7 +89,7 @@ def summary_table(summaries: Sequence[MethodSummary]) -> str:
              "|---|---|---|---|---|---|---|---|---|---|"]
     for s in summaries:
         failures = ", ".join(f"{k} {v}" for k, v in s.failures.items()) or "-"
-        lines.append(f"| {s.method} | {s.trials} | {s.rate:.3f} +- {s.standard_error:.3f} | "
+        lines.append(f"| {s.method} | {s.trials} | {s.rate_cell()} | "
                      f"{_num(s.worst_demo_rate)} | {_num(s.demo_spread)} | "
                      f"{_num(s.rate_solvable)} | {_num(s.paper_rate)} | "
                      f"{_num(s.median_offset_m, 1000, '.1f')} | "
@@ -92,7 +103,7 @@ def short_table(summaries: Sequence[MethodSummary], width: int = 80) -> str:
     name = max([6, *(len(s.method) for s in summaries)])
     lines = [f"{'method':<{name}} trials {'success':<14} offset mm transfer s  failures"]
     for s in summaries:
-        cells = (f"{s.method:<{name}} {s.trials:>6} {s.rate:.3f} +- {s.standard_error:.3f} "
+        cells = (f"{s.method:<{name}} {s.trials:>6} {s.rate_cell():<14} "
                  f"{_num(s.median_offset_m, 1000, '.1f'):>9} "
                  f"{_num(s.median_transfer_s, fmt='.2f'):>10}  ")
         failures = ", ".join(f"{k} {v}" for k, v in s.failures.items()) or "-"
@@ -116,8 +127,9 @@ def demo_table(results: Sequence[TrialResult], rows: Sequence[str],
         mine = [r for r in results if r.demo == d]
         cells = [str(d), str(len({r.trial for r in mine}))]
         for row in rows:
-            ok = [r.success for r in mine if r.method == row]
-            cells.append(f"{np.mean(ok):.2f}" if ok else "-")
+            theirs = [r for r in mine if r.method == row]
+            ok = [r.success for r in theirs if r.failure != UNAVAILABLE]
+            cells.append(f"{np.mean(ok):.2f}" if ok else UNAVAILABLE if theirs else "-")
         if decisions:
             for m in methods:
                 said = decisions.get(d, {}).get(m)
@@ -126,6 +138,25 @@ def demo_table(results: Sequence[TrialResult], rows: Sequence[str],
                              + " + ".join(f"{c}-{p}" for c, p in said["relations"]))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def object_table(results: Sequence[TrialResult], rows: Sequence[str]) -> str:
+    """A Markdown table with a line per imported test object (its ``source``: file or folder):
+    its trials and each row's success rate on them; empty when no test object was imported."""
+    lines = []
+    for side in ("child", "parent"):
+        sources = sorted({s for r in results if (s := getattr(r, side).get("source"))})
+        for source in sources:
+            mine = [r for r in results if getattr(r, side).get("source") == source]
+            cells = [f"`{source}`", str(len({r.trial for r in mine}))]
+            for row in rows:
+                ok = [r.success for r in mine if r.method == row and r.failure != UNAVAILABLE]
+                cells.append(f"{np.mean(ok):.2f}" if ok else UNAVAILABLE)
+            lines.append("| " + " | ".join(cells) + " |")
+    if not lines:
+        return ""
+    head = ["test object", "trials", *rows]
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head), *lines])
 
 
 def _num(value: float | None, factor: float = 1.0, fmt: str = ".3f") -> str:

@@ -7,20 +7,21 @@ same clouds to every method, each with the skill of the trial's demonstration
 ``[seed, i, stream_key(method)]``), so a trial depends only on the seed, its index and its
 demonstration; it keeps everything the trial made (scene, clouds, transfers, outcomes),
 :func:`run_trial` only the :class:`TrialResult` per row. The oracle row is the expert's
-placement on the test objects (:func:`partwarp.bench.oracle.oracle_placement`).
+placement on the test objects (:func:`partwarp.bench.oracle.oracle_placement`); on objects
+without the task's frames it cannot exist and its row says ``unavailable``.
 """
 
 from __future__ import annotations
 
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from partwarp.bench.config import ORACLE, TrialResult, stream_key
+from partwarp.bench.config import ORACLE, UNAVAILABLE, TrialResult, stream_key
 from partwarp.bench.lessons import Bench
 from partwarp.bench.observe import observe_scene
 from partwarp.bench.oracle import oracle_placement
@@ -30,27 +31,35 @@ from partwarp.objects.base import PartObject
 from partwarp.observation import Observation
 from partwarp.sim.world import World
 from partwarp.skill import Transfer, transfer
-from partwarp.tasks import Scene, sample_scene
+from partwarp.tasks import Scene, Task, sample_scene
+
+DRAW_TRIES = 100
 
 
-def _draw(bench: Bench, category: str, rng: np.random.Generator) -> PartObject:
-    given = bench.test_objects.get(category)
+def _draw(test_objects: Mapping[str, Sequence[PartObject]], category: str, dist: str,
+          rng: np.random.Generator) -> PartObject:
+    given = test_objects.get(category)
     if given:
         return given[int(rng.integers(len(given)))]
-    return get_family(category).sample(bench.config.test_dist, rng)
+    return get_family(category).sample(dist, rng)
 
 
-def _draw_pair(bench: Bench, rng: np.random.Generator, tries: int = 100
-               ) -> tuple[PartObject, PartObject]:
-    """Test child and parent; built-in pairs the task cannot be done with are redrawn (a handle
-    hole narrower than the peg measures nothing about transfer). Users' objects are taken as
-    given."""
-    task = bench.task
+def draw_pair(task: Task, test_objects: Mapping[str, Sequence[PartObject]], dist: str,
+              rng: np.random.Generator, tries: int = DRAW_TRIES) -> tuple[PartObject, PartObject]:
+    """A test child and parent, from ``test_objects`` (category -> objects) or else built-in
+    ``dist``; pairs the task cannot be done with are redrawn (a handle hole narrower than the
+    peg measures nothing about transfer), built-in or given. A pair without the task's frames
+    cannot be judged and is taken as drawn. RuntimeError after ``tries`` unsolvable draws."""
     for _ in range(tries):
-        child, parent = _draw(bench, task.child, rng), _draw(bench, task.parent, rng)
-        if bench.test_objects or task.solvable(child, parent):
+        child = _draw(test_objects, task.child, dist, rng)
+        parent = _draw(test_objects, task.parent, dist, rng)
+        if not task.has_frames(child, parent) or task.solvable(child, parent):
             return child, parent
-    raise RuntimeError(f"no solvable {task.name} pair in {tries} draws")
+    sources = ", ".join(f"{c} {'given' if c in test_objects else f'built-in {dist}'}"
+                        for c in (task.child, task.parent))
+    raise RuntimeError(f"no {task.name} pair of the test objects ({sources}) can be done: "
+                       f"{task.solvable.__name__} is false for all {tries} pairs drawn; give "
+                       "test objects that fit each other")
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,13 +104,13 @@ def run_trial_details(bench: Bench, index: int, world: World,
     config, task = bench.config, bench.task
     rows = config.rows if rows is None else rows
     rng = np.random.default_rng([config.seed, index])
-    child, parent = _draw_pair(bench, rng)
+    child, parent = draw_pair(task, bench.test_objects, config.test_dist, rng)
     scene = sample_scene(child, parent, rng, config.pose_mode)
     start = time.perf_counter()
     child_seen, parent_seen = observe_scene(world, scene, config, rng)
     observe_s = time.perf_counter() - start
     lesson = bench.lesson(index)
-    framed = task.has_frames(child, parent)
+    missing = task.missing(child, parent)
     details = {}
     for row in rows:
         timings: dict[str, float] = {"observe_s": observe_s}
@@ -109,8 +118,9 @@ def run_trial_details(bench: Bench, index: int, world: World,
         try:
             start = time.perf_counter()
             if row == ORACLE:
-                if not framed:
-                    raise ValueError("the test objects lack the task frames the expert needs")
+                if missing:
+                    raise _Unavailable(f"no expert placement: the test objects lack "
+                                       f"{', '.join(missing)}")
                 placement = oracle_placement(world, task, scene)
             else:
                 moved = transfer(lesson.skills[row], child_seen, parent_seen,
@@ -121,7 +131,8 @@ def run_trial_details(bench: Bench, index: int, world: World,
             outcome = check_placement(world, task, scene, placement)
             timings["check_s"] = time.perf_counter() - start
         except Exception as exc:  # a failed transfer is a failed trial, recorded, not a crash
-            result = TrialResult(trial=index, method=row, success=False, failure="error",
+            result = TrialResult(trial=index, method=row, success=False,
+                                 failure=UNAVAILABLE if isinstance(exc, _Unavailable) else "error",
                                  error=_describe(exc), timings=timings, child=dict(child.params),
                                  parent=dict(parent.params), demo=lesson.index)
         else:
@@ -134,9 +145,13 @@ def run_trial_details(bench: Bench, index: int, world: World,
                 paper_failure=outcome.paper_failure,
                 settled_m=None if moved is None else moved.settled_m, demo=lesson.index,
                 offset_m=task.offset(child, placement @ scene.child_pose, parent,
-                                     scene.parent_pose) if framed else None)
+                                     scene.parent_pose) if not missing else None)
         details[row] = RowDetails(result, placement, moved, outcome)
     return TrialDetails(index, scene, child_seen, parent_seen, details)
+
+
+class _Unavailable(Exception):
+    """A row that cannot run on the trial's objects (the oracle without task frames)."""
 
 
 def _describe(exc: Exception) -> str:

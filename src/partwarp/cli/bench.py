@@ -9,7 +9,13 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from partwarp.cli.options import add_seed_option, check_output
+from partwarp.cli.options import (
+    add_seed_option,
+    add_units_options,
+    check_output,
+    per_category,
+    positive_number,
+)
 from partwarp.conventions import check_writable
 from partwarp.objects.base import PartObject
 
@@ -43,13 +49,11 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                         "(default %(default)s)")
     parser.add_argument("--train-objects", action="append", default=[], metavar="CATEGORY=DIR",
                         help="train on the meshes in DIR (one folder per object with a mesh "
-                        "per part, or single meshes split by the category's segmenter)")
+                        "per part, or single meshes split by the category's segmenter; an "
+                        "object.json there may give their up axis and scale)")
     parser.add_argument("--test-objects", action="append", default=[], metavar="CATEGORY=DIR",
                         help="draw test objects from DIR (same layout)")
-    parser.add_argument("--up", default="z", help="up axis of the given meshes (default z)")
-    parser.add_argument("--scale", type=float, default=1.0,
-                        help="factor from the given meshes' units to metres "
-                        "(default %(default)s)")
+    add_units_options(parser)
     parser.add_argument("--resolution", default="x".join(map(str, DEFAULT_RESOLUTION)),
                         help="camera image WIDTHxHEIGHT (default %(default)s)")
     parser.add_argument("--depth-noise", type=float, default=0.0, help="depth noise std "
@@ -83,8 +87,9 @@ def _bench(args: argparse.Namespace) -> int:
             check_output(path, args.force)
     if args.out is not None and args.out.exists():
         _say(args, _resuming(args.out, config))
-    train, test = (_load_all(specs, args.up, args.scale)
+    train, test = (_load_all(specs, *_units(args))
                    for specs in (args.train_objects, args.test_objects))
+    _check_test_objects(args, config, test)
     # lessons learned in a pool would print over each other: their models train quietly
     serial = args.workers == 1 or config.demos == 1
     bench = prepare(config, train, test, workers=args.workers, progress=not args.quiet,
@@ -120,14 +125,66 @@ def _config(args: argparse.Namespace) -> BenchConfig:
     width, x, height = args.resolution.partition("x")
     if not (x and width.isdigit() and height.isdigit()):
         raise ValueError(f"--resolution takes WIDTHxHEIGHT in pixels, got {args.resolution!r}")
+    _check_categories(args)
+    ups, scales = _units(args)
     return BenchConfig(
         args.task, tuple(m.strip() for m in args.methods.split(",") if m.strip()), args.trials,
         args.seed, args.test_dist, args.train_dist, args.pose, args.n_train,
         resolution=(int(width), int(height)), depth_noise_m=args.depth_noise, drop=args.drop,
         viewpoints=not args.no_viewpoints, oracle=not args.no_oracle,
-        objects={f"{k}/{side}": v for side, specs in (("train", args.train_objects),
-                                                      ("test", args.test_objects))
+        objects={f"{k}/{side}": _source(v, ups.get(k), scales.get(k))
+                 for side, specs in (("train", args.train_objects), ("test", args.test_objects))
                  for k, v in (_split(s) for s in specs)}, demos=args.demos)
+
+
+def _check_categories(args: argparse.Namespace) -> None:
+    """Given objects are of the task's child or parent category."""
+    from partwarp.tasks import get_task
+
+    task = get_task(args.task)
+    for flag, specs in (("--train-objects", args.train_objects),
+                        ("--test-objects", args.test_objects)):
+        for category, _ in map(_split, specs):
+            if category not in (task.child, task.parent):
+                raise ValueError(f"{flag} {category}=...: {args.task} takes {task.child} and "
+                                 f"{task.parent} objects, not {category!r}")
+
+
+def _units(args: argparse.Namespace) -> tuple[dict[str, str], dict[str, float]]:
+    """Category -> ``--up`` and category -> ``--scale`` for the categories of given objects
+    (those without a flag are left to their object.json)."""
+    given = {_split(s)[0] for s in (*args.train_objects, *args.test_objects)}
+    return (per_category(args.up, "--up", given, str),
+            per_category(args.scale, "--scale", given, positive_number))
+
+
+def _source(folder: str, up: str | None, scale: float | None) -> str:
+    """What the results file records of given objects: their folder and the flags applied."""
+    flags = [f"{name} {value}" for name, value in (("up", up), ("scale", scale))
+             if value is not None]
+    return f"{folder} ({', '.join(flags)})" if flags else folder
+
+
+def _check_test_objects(args: argparse.Namespace, config: BenchConfig,
+                        test: dict[str, list[PartObject]]) -> None:
+    """Before any training: say which given test objects lack the task's frames (no oracle on
+    them), and refuse test objects of which no pair can be done (trial 0's draw)."""
+    import numpy as np
+
+    from partwarp.bench.trial import draw_pair
+    from partwarp.tasks import get_task
+
+    task = get_task(config.task)
+    for category, objects in test.items():
+        role = "child" if category == task.child else "parent"
+        lacking = {o.params.get("source", "?"): task.lacking(o, role) for o in objects}
+        lacking = {source: names for source, names in lacking.items() if names}
+        if lacking:
+            _say(args, f"{len(lacking)} of {len(objects)} test {category} objects lack task "
+                 "frames (no oracle or offset on their trials): " + "; ".join(
+                     f"{source}: {', '.join(names)}" for source, names in lacking.items()))
+    if test:
+        draw_pair(task, test, config.test_dist, np.random.default_rng([config.seed, 0]))
 
 
 def _resuming(out: Path, config: BenchConfig) -> str:
@@ -160,9 +217,11 @@ def _split(spec: str) -> tuple[str, str]:
     return category, folder
 
 
-def _load_all(specs: list[str], up: str, scale: float) -> dict[str, list[PartObject]]:
+def _load_all(specs: list[str], ups: dict[str, str], scales: dict[str, float]
+              ) -> dict[str, list[PartObject]]:
     """Category -> objects of every ``CATEGORY=DIR`` spec."""
     from partwarp.objects.importing import load_objects
 
-    return {category: load_objects(folder, category, up=up, scale=scale)
+    return {category: load_objects(folder, category, up=ups.get(category),
+                                   scale=scales.get(category))
             for category, folder in map(_split, specs)}

@@ -9,7 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from partwarp.category import WHOLE
-from partwarp.cli.options import add_seed_option
+from partwarp.cli.options import (
+    add_seed_option,
+    add_units_options,
+    per_category,
+    positive_number,
+)
 from partwarp.conventions import MODES, check_writable
 
 
@@ -21,8 +26,12 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                            "their relations, and a whole-object model")
     source = train.add_mutually_exclusive_group(required=True)
     source.add_argument("family", nargs="?", help="built-in family to sample training objects from")
-    source.add_argument("--examples", type=Path, help="folder of object folders, each holding "
-                        "one mesh per part named <part>.obj|ply|stl|glb")
+    source.add_argument("--examples", type=Path, help="folder of example objects: folders "
+                        "holding one mesh per part named <part>.obj|ply|stl|glb, or single "
+                        "meshes split by the category's segmenter (mug, rack)")
+    train.add_argument("--category", help="the examples' category (default: the object.json "
+                       "in the folder, else the folder's name)")
+    add_units_options(train)
     train.add_argument("--n", type=int, default=5, help="built-in objects to train on (default 5)")
     add_seed_option(train, "the built-in objects and the training")
     train.add_argument("--components", type=int, default=None,
@@ -56,8 +65,10 @@ def _train(args: argparse.Namespace) -> int:
 
     check_writable(args.out, folder=True)
     if args.examples is not None:
-        objects, source = _load_examples(args.examples), str(args.examples)
+        objects, source = _load_examples(args), str(args.examples)
     else:
+        if args.category or args.up or args.scale:
+            raise ValueError("--category, --up and --scale are for --examples")
         from partwarp.objects import get_family
 
         family = get_family(args.family)
@@ -80,15 +91,22 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_examples(folder: Path) -> list:
+def _load_examples(args: argparse.Namespace) -> list:
+    """The objects of ``--examples``, of ``--category`` (else its object.json's, else the
+    folder's name), read with ``--up`` / ``--scale`` (bare or ``CATEGORY=``)."""
+    from partwarp.objects.importing import load_objects
+    from partwarp.objects.sources import read_settings
+
+    folder = args.examples
     if not folder.is_dir():
         raise ValueError(f"{folder}: not a folder of example objects")
-    from partwarp.objects.importing import load_part_folder
-
-    subfolders = sorted(p for p in folder.iterdir() if p.is_dir())
-    if len(subfolders) < 2:
-        raise ValueError(f"{folder}: needs at least 2 object folders, found {len(subfolders)}")
-    return [load_part_folder(p, category=folder.name, collision=False) for p in subfolders]
+    category = args.category or read_settings(folder).get("category") or folder.name
+    up = per_category(args.up, "--up", [category], str).get(category)
+    scale = per_category(args.scale, "--scale", [category], positive_number).get(category)
+    objects = load_objects(folder, category, up=up, scale=scale, collision=False)
+    if len(objects) < 2:
+        raise ValueError(f"{folder}: needs at least 2 example objects, found {len(objects)}")
+    return objects
 
 
 def _fit(args: argparse.Namespace) -> int:

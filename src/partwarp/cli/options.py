@@ -1,15 +1,20 @@
-"""What every sub-command shares: the parser class and the ``--seed`` option."""
+"""What every sub-command shares: the parser class, the ``--seed`` option and the
+per-category ``--up`` / ``--scale`` options for users' meshes."""
 
 from __future__ import annotations
 
 import argparse
+import math
 import re
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 from partwarp.conventions import OutputExistsError, check_writable
 
 _UNSIGNED = r"(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _NEGATIVE_FIRST = re.compile(rf"-{_UNSIGNED}(?:,[-+]?{_UNSIGNED})*")  # -0.72,0.36,0.55
+T = TypeVar("T")
 
 
 class Parser(argparse.ArgumentParser):
@@ -35,3 +40,53 @@ def add_seed_option(parser: argparse.ArgumentParser, draws: str) -> None:
     """``--seed``, saying what it draws."""
     parser.add_argument("--seed", type=int, default=0,
                         help=f"random seed of {draws} (default %(default)s)")
+
+
+def add_units_options(parser: argparse.ArgumentParser) -> None:
+    """``--up`` and ``--scale`` for users' meshes, each a bare value (every category) or
+    ``CATEGORY=VALUE``, repeatable (:func:`per_category` reads them)."""
+    parser.add_argument("--up", action="append", default=[], metavar="[CATEGORY=]AXIS",
+                        help="up axis of the given meshes (x, y, z, -x, -y, -z: --up=-y; "
+                        "ShapeNet is y), for every category or one (--up mug=y --up rack=z); "
+                        "default: the object.json beside the meshes, else the importer's")
+    parser.add_argument("--scale", action="append", default=[], metavar="[CATEGORY=]FACTOR",
+                        help="factor from the given meshes' units to metres, for every "
+                        "category or one (--scale mug=0.18); default: the object.json beside "
+                        "the meshes, else 1")
+
+
+def per_category(values: Sequence[str], flag: str, categories: Collection[str],
+                 convert: Callable[[str], T]) -> dict[str, T]:
+    """Category -> value of a repeatable ``--flag [CATEGORY=]VALUE`` option, for each of
+    ``categories``: its own value, else the bare one; categories without either are left
+    out. ValueError naming the flag for a value ``convert`` refuses (it raises ValueError), a
+    category given twice or one not among ``categories``."""
+    chosen: dict[str | None, T] = {}
+    for spec in values:
+        category, sep, value = spec.rpartition("=")
+        key = category if sep else None
+        if sep and not category or not value:
+            raise ValueError(f"{flag} takes VALUE or CATEGORY=VALUE, got {spec!r}")
+        if key is not None and key not in categories:
+            raise ValueError(f"{flag} {spec}: no {key!r} objects are given (given: "
+                             f"{', '.join(sorted(categories)) or 'none'})")
+        if key in chosen:
+            raise ValueError(f"{flag} is given twice for "
+                             f"{'every category' if key is None else repr(key)}")
+        try:
+            chosen[key] = convert(value)
+        except ValueError as exc:
+            raise ValueError(f"{flag} {spec}: {exc}") from exc
+    return {c: chosen[c] if c in chosen else chosen[None] for c in categories
+            if c in chosen or None in chosen}
+
+
+def positive_number(text: str) -> float:
+    """``text`` as a positive, finite number, or ValueError saying what it got."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"expected a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"expected a positive number, got {text!r}")
+    return value

@@ -34,8 +34,10 @@ class PartObject:
 
     ``frames`` holds task frames as (4, 4) poses in the object frame whose z-axis carries the
     meaning (e.g. ``handle_opening``: origin at the centre of the handle's hole, z along the axis
-    through it). ``sizes`` holds task-relevant lengths in metres (e.g. ``rim_radius``).
-    ``params`` is the parameter record that built the object (empty for imported meshes).
+    through it, x from the handle towards the body). ``sizes`` holds task-relevant lengths in
+    metres (e.g. ``rim_radius``). Imported objects get both measured on their meshes
+    (:mod:`partwarp.objects.frames`). ``params`` is the parameter record that built the object
+    (for imported meshes: where they came from, or empty).
     """
 
     category: str

@@ -4,14 +4,17 @@ Mesh import (``load_mesh``) reads one file, turns it upright (+z up), scales it 
 repairs it (:mod:`partwarp.objects.repair`); it never refuses a mesh only because it is not
 watertight. ``load_part_folder`` reads one file per part, ``import_mesh`` splits one mesh with
 a geometric segmenter (:mod:`partwarp.objects.segment`), ``load_objects`` reads a folder of
-either.
+either. Imported objects get the task frames and sizes measured on their parts
+(:mod:`partwarp.objects.frames`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -19,9 +22,11 @@ from scipy.spatial.transform import Rotation
 
 from partwarp.objects.base import Part, PartObject
 from partwarp.objects.convex import convex_pieces
+from partwarp.objects.frames import measure_frames
 from partwarp.objects.registry import FAMILIES
 from partwarp.objects.repair import repair_mesh
 from partwarp.objects.segment import SEGMENTERS, segment_mesh
+from partwarp.objects.sources import read_settings, resolve_category
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".off")
 
@@ -107,20 +112,36 @@ def base_center(meshes: list[trimesh.Trimesh]) -> np.ndarray:
 # Part-labelled objects from users' files
 
 
-def load_objects(folder: str | Path, category: str, *, up: str = "z",
-                 scale: float = 1.0) -> list[PartObject]:
+def load_objects(folder: str | Path, category: str | None = None, *, up: str | None = None,
+                 scale: float | None = None, collision: bool = True) -> list[PartObject]:
     """Every object in ``folder``: sub-folders of part meshes, then single mesh files.
 
     Sub-folders are read by :func:`load_part_folder`, mesh files by :func:`import_mesh`, both
-    in sorted order, with ``up`` and ``scale`` as in :func:`load_mesh`.
+    in sorted order. The category, ``up`` and ``scale`` (as in :func:`load_mesh`) are the
+    arguments given, else those of ``object.json`` files (the folder's, then a sub-folder's
+    own: :mod:`partwarp.objects.sources`), else :func:`load_mesh`'s defaults; a category
+    given must agree with the files'. Each object's ``params`` say where it came from:
+    ``{"source": "<folder's name>/<entry>"}``, with the ``up`` and ``scale`` it was read with
+    when they were set. ``collision`` as in :func:`load_part_folder`.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise ValueError(f"{folder}: not a folder of objects")
+    shared = read_settings(folder)
     entries = sorted(folder.iterdir())
-    objects = [load_part_folder(p, category, up=up, scale=scale) for p in entries if p.is_dir()]
-    objects += [import_mesh(p, category, up=up, scale=scale) for p in entries
-                if p.is_file() and p.suffix.lower() in MESH_SUFFIXES]
+    entries = [p for p in entries if p.is_dir()] + [
+        p for p in entries if p.is_file() and p.suffix.lower() in MESH_SUFFIXES]
+    objects = []
+    for entry in entries:
+        settings = read_settings(entry, shared) if entry.is_dir() else shared
+        kind = resolve_category(category, settings, entry)
+        chosen = {"up": settings.get("up") if up is None else up,
+                  "scale": settings.get("scale") if scale is None else scale}
+        options: dict[str, Any] = {k: v for k, v in chosen.items() if v is not None}
+        read = load_part_folder if entry.is_dir() else import_mesh
+        obj = read(entry, kind, collision=collision, **options)
+        objects.append(dataclasses.replace(
+            obj, params={"source": f"{folder.name}/{entry.name}", **options}))
     if not objects:
         raise ValueError(f"{folder}: no object folders or mesh files")
     return objects
@@ -205,7 +226,8 @@ def _assemble(category: str, meshes: Mapping[str, trimesh.Trimesh], recenter: bo
     else:
         pieces = {name: () for name in meshes}
     parts = {name: Part(name, m, pieces[name]) for name, m in meshes.items()}
-    return PartObject(category, parts)
+    frames, sizes = measure_frames(category, meshes)
+    return PartObject(category, parts, frames=frames, sizes=sizes)
 
 
 def _translated(mesh: trimesh.Trimesh, offset: np.ndarray) -> trimesh.Trimesh:

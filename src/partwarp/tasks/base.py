@@ -38,7 +38,8 @@ class Task:
     on the parent already moved to its world pose; ``clearing(posed_parent)``: (k, 3) unit
     directions in which a small move may free a child that the expert's pose leaves touching
     the parent, the first being the reverse approach (the way it came);
-    ``frames``: task frames the expert needs (objects without them get no oracle);
+    ``needs``: the names of the task frames and sizes that the expert, ``solvable`` and
+    ``offset`` read, on the child and on the parent (objects without them get no oracle);
     ``parent_fixed``: the parent is static during the hold check; ``solvable(child, parent)``:
     whether the pair can be done at all (built-in test pairs that cannot are redrawn);
     ``offset(child, child_pose, parent, parent_pose)``: how far (m) a placement is from the
@@ -50,14 +51,27 @@ class Task:
     parent: str
     expert_pose: Callable[[PartObject, PartObject], np.ndarray]
     clearing: Callable[[PartObject], np.ndarray]
-    frames: tuple[str, ...]
+    needs: tuple[tuple[str, ...], tuple[str, ...]]
     parent_fixed: bool
     solvable: Callable[[PartObject, PartObject], bool]
     offset: Callable[[PartObject, np.ndarray, PartObject, np.ndarray], float]
 
     def has_frames(self, child: PartObject, parent: PartObject) -> bool:
-        """Whether the expert can place ``child`` on ``parent`` (both carry the task frames)."""
-        return all(f in child.frames or f in parent.frames for f in self.frames)
+        """Whether the expert can place ``child`` on ``parent`` (both carry the task frames and
+        sizes it needs), so that there is an oracle, a solvable check and an offset."""
+        return not self.missing(child, parent)
+
+    def missing(self, child: PartObject, parent: PartObject) -> list[str]:
+        """The frames and sizes of :attr:`needs` that ``child`` or ``parent`` lacks, each as
+        ``"<category> <name>"``."""
+        return [f"{obj.category} {name}" for obj, role in ((child, "child"), (parent, "parent"))
+                for name in self.lacking(obj, role)]
+
+    def lacking(self, obj: PartObject, role: str) -> list[str]:
+        """The frames and sizes of :attr:`needs` that ``obj`` lacks as the task's ``role``
+        (``"child"`` or ``"parent"``)."""
+        names = self.needs[("child", "parent").index(role)]
+        return [name for name in names if name not in obj.frames and name not in obj.sizes]
 
     def approach(self, posed_parent: PartObject) -> np.ndarray:
         """(3,) unit direction the child moves in at the end of the expert's placement."""

@@ -26,10 +26,10 @@ def hang_mug_pose(mug: PartObject, rack: PartObject, *, along: float = HANG_ALON
     axis = (tip - base) / np.linalg.norm(tip - base)
     up = np.array([0.0, 0.0, 1.0]) - axis[2] * axis  # world up, square to the peg
     up /= np.linalg.norm(up)
-    # the mug's +x (cup -> handle) points up, its +y (the opening's axis) along the peg
-    R = np.column_stack([up, axis, np.cross(up, axis)])
-    opening = mug.frames["handle_opening"][:3, 3]
-    pose = make_pose(R, base + along * (tip - base) - R @ opening)
+    # the opening frame's z (the hole's axis) along the peg, its x (handle -> cup) down
+    opening = mug.frames["handle_opening"]
+    R = np.column_stack([-up, np.cross(up, axis), axis]) @ opening[:3, :3].T
+    pose = make_pose(R, base + along * (tip - base) - R @ opening[:3, 3])
     # centre the peg in the real gap between handle and wall (the opening frame sits at the
     # mid-height gap of the untapered loop): move the mug along ``up`` by half the imbalance
     gaps = [line_distance(transform_points(pose, _surface(mug.parts[n].mesh)), base, axis).min()
@@ -67,5 +67,6 @@ def peg_to_opening(mug: PartObject, mug_pose: np.ndarray, rack: PartObject,
 
 
 TASK = Task("mug-on-rack", "mug", "rack", hang_mug_pose, peg_directions,
-            ("handle_opening", "peg_base", "peg_tip"), parent_fixed=True,
+            (("handle_opening", "handle_opening_width", "handle_opening_height"),
+             ("peg_base", "peg_tip", "peg_radius")), parent_fixed=True,
             solvable=peg_fits_handle, offset=peg_to_opening)
