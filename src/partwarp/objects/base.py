@@ -34,9 +34,11 @@ class PartObject:
 
     ``frames`` holds task frames as (4, 4) poses in the object frame whose z-axis carries the
     meaning (e.g. ``handle_opening``: origin at the centre of the handle's hole, z along the axis
-    through it). ``sizes`` holds task-relevant lengths in metres (e.g. ``rim_radius``).
-    ``params`` is the parameter record that built the object (for imported meshes: what the
-    import found, :mod:`partwarp.objects.importing`).
+    through it, x from the handle towards the body). ``sizes`` holds task-relevant lengths in
+    metres (e.g. ``rim_radius``). Imported objects get both measured on their meshes
+    (:mod:`partwarp.objects.frames`). ``params`` is the parameter record that built the object
+    (for imported meshes: where they came from and what the import found,
+    :mod:`partwarp.objects.importing`).
     """
 
     category: str

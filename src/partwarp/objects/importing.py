@@ -10,7 +10,8 @@ readers check the object: its size must be plausible for the category
 against it (:mod:`partwarp.objects.upright`), and a split that looks wrong gets a warning.
 What they found is in the object's ``params``: ``up`` (the file's axis that became +z),
 ``up_detected``, ``up_evidence``, ``scale``, ``size_cm`` (upright bounding box) and, for a
-split mesh, ``segmentation`` (:class:`partwarp.objects.segment.SegmentStats`).
+split mesh, ``segmentation`` (:class:`partwarp.objects.segment.SegmentStats`). Imported
+objects get the task frames and sizes measured on their parts (:mod:`partwarp.objects.frames`).
 """
 
 from __future__ import annotations
@@ -26,10 +27,12 @@ import trimesh
 
 from partwarp.objects.base import Part, PartObject
 from partwarp.objects.convex import convex_pieces
+from partwarp.objects.frames import measure_frames
 from partwarp.objects.plausible import check_size, segmentation_warnings
 from partwarp.objects.registry import FAMILIES
 from partwarp.objects.repair import repair_mesh
 from partwarp.objects.segment import SEGMENTERS, segment_mesh, segment_stats
+from partwarp.objects.sources import read_settings, resolve_category
 from partwarp.objects.upright import AUTO, UpAxis, resolve_up, up_rotation
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".off")
@@ -111,20 +114,34 @@ def base_center(meshes: list[trimesh.Trimesh]) -> np.ndarray:
 # Part-labelled objects from users' files
 
 
-def load_objects(folder: str | Path, category: str, *, up: str = AUTO,
-                 scale: float = 1.0) -> list[PartObject]:
+def load_objects(folder: str | Path, category: str | None = None, *, up: str | None = None,
+                 scale: float | None = None, collision: bool = True) -> list[PartObject]:
     """Every object in ``folder``: sub-folders of part meshes, then single mesh files.
 
     Sub-folders are read by :func:`load_part_folder`, mesh files by :func:`import_mesh`, both
-    in sorted order, with ``up`` and ``scale`` as in :func:`load_mesh`.
+    in sorted order. The category, ``up`` and ``scale`` (as in :func:`load_part_folder`) are
+    the arguments given, else those of ``object.json`` files (the folder's, then a sub-folder's
+    own: :mod:`partwarp.objects.sources`), else the readers' defaults (``up`` detected, scale 1);
+    a category given must agree with the files'. Each object's ``params`` add where it came
+    from: ``"source": "<folder's name>/<entry>"``. ``collision`` as in :func:`load_part_folder`.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise ValueError(f"{folder}: not a folder of objects")
+    shared = read_settings(folder)
     entries = sorted(folder.iterdir())
-    objects = [load_part_folder(p, category, up=up, scale=scale) for p in entries if p.is_dir()]
-    objects += [import_mesh(p, category, up=up, scale=scale) for p in entries
-                if p.is_file() and p.suffix.lower() in MESH_SUFFIXES]
+    entries = [p for p in entries if p.is_dir()] + [
+        p for p in entries if p.is_file() and p.suffix.lower() in MESH_SUFFIXES]
+    objects = []
+    for entry in entries:
+        settings = read_settings(entry, shared) if entry.is_dir() else shared
+        kind = resolve_category(category, settings, entry)
+        chosen = {"up": settings.get("up") if up is None else up,
+                  "scale": settings.get("scale") if scale is None else scale}
+        options: dict[str, Any] = {k: v for k, v in chosen.items() if v is not None}
+        read = load_part_folder if entry.is_dir() else import_mesh
+        obj = read(entry, kind, collision=collision, **options)
+        objects.append(_recorded(obj, {"source": f"{folder.name}/{entry.name}"}))
     if not objects:
         raise ValueError(f"{folder}: no object folders or mesh files")
     return objects
@@ -241,7 +258,8 @@ def _assemble(category: str, meshes: Mapping[str, trimesh.Trimesh], recenter: bo
     else:
         pieces = {name: () for name in meshes}
     parts = {name: Part(name, m, pieces[name]) for name, m in meshes.items()}
-    return PartObject(category, parts)
+    frames, sizes = measure_frames(category, meshes)
+    return PartObject(category, parts, frames=frames, sizes=sizes)
 
 
 def _translated(mesh: trimesh.Trimesh, offset: np.ndarray) -> trimesh.Trimesh:
