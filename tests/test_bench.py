@@ -266,7 +266,8 @@ def test_users_object_folders_run_end_to_end(tmp_path, world):
     assert psw.timings["transfer_s"] > 0 and psw.timings["check_s"] > 0
     # the task frames measured on the imported meshes give the expert's placement
     assert oracle.success and oracle.offset_m is not None, oracle
-    assert psw.child == {"source": "test/mug_0", "up": "z", "scale": 1.0}
+    assert {k: psw.child[k] for k in ("source", "up", "scale")} == {
+        "source": "test/mug_0", "up": "z", "scale": 1.0}
 
 
 

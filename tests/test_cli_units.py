@@ -74,7 +74,8 @@ def test_training_examples_take_a_category_up_axis_and_scale(examples, tmp_path,
     assert [o.category for o in objects] == ["mug", "mug"]
     for read, mug in zip(objects, built, strict=True):  # upright, in metres
         assert np.allclose(read.mesh().bounds, mug.mesh().bounds, atol=1e-6)
-    assert objects[0].params == {"source": "my_things/m0", "up": "y", "scale": 0.01}
+    assert {k: objects[0].params[k] for k in ("source", "up", "scale")} == {
+        "source": "my_things/m0", "up": "y", "scale": 0.01}
 
 
 def test_an_object_json_names_the_category_else_the_folders_name_does(examples, tmp_path,

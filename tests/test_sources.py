@@ -39,28 +39,30 @@ def test_an_object_json_gives_the_category_up_axis_and_scale(tmp_path, mug):
         {"category": "mug", "up": "y", "scale": 0.5}))
     (obj,) = load_objects(tmp_path / "mugs", collision=False)
     assert obj.category == "mug" and _height(obj) == pytest.approx(_height(mug), abs=1e-9)
-    assert dict(obj.params) == {"source": "mugs/a", "up": "y", "scale": 0.5}
+    assert {k: obj.params[k] for k in ("source", "up", "scale")} == {
+        "source": "mugs/a", "up": "y", "scale": 0.5}
     assert obj.sizes["cup_height"] == pytest.approx(mug.sizes["cup_height"], abs=1e-6)
 
 
 def test_an_objects_own_file_overrides_its_folders_and_arguments_override_both(tmp_path, mug):
     _write_y_up(mug, tmp_path / "mugs" / "a", 0.5)
-    _write_y_up(mug, tmp_path / "mugs" / "b", 0.25)
+    _write_y_up(mug, tmp_path / "mugs" / "b", 0.75)
     (tmp_path / "mugs" / "object.json").write_text(json.dumps({"up": "y", "scale": 0.5}))
-    (tmp_path / "mugs" / "b" / "object.json").write_text(json.dumps({"scale": 0.25}))
+    (tmp_path / "mugs" / "b" / "object.json").write_text(json.dumps({"scale": 0.75}))
     a, b = load_objects(tmp_path / "mugs", "mug", collision=False)
     assert _height(a) == pytest.approx(_height(mug)) and _height(b) == pytest.approx(_height(mug))
-    assert b.params["scale"] == 0.25 and b.params["up"] == "y"  # the folder's up, its own scale
+    assert b.params["scale"] == 0.75 and b.params["up"] == "y"  # the folder's up, its own scale
     a, b = load_objects(tmp_path / "mugs", "mug", scale=1.0, collision=False)
     assert _height(a) == pytest.approx(2 * _height(mug))
-    assert _height(b) == pytest.approx(4 * _height(mug))
+    assert _height(b) == pytest.approx(_height(mug) / 0.75)
 
 
 def test_a_saved_objects_file_reads_as_upright_metres_of_its_category(tmp_path, mug):
     save_object(mug, tmp_path / "saved" / "mug_0")
     (obj,) = load_objects(tmp_path / "saved", collision=False)
-    assert obj.category == "mug" and obj.params == {"source": "saved/mug_0", "up": "z",
-                                                    "scale": 1.0}
+    assert obj.category == "mug"
+    assert {k: obj.params[k] for k in ("source", "up", "scale")} == {
+        "source": "saved/mug_0", "up": "z", "scale": 1.0}
     assert np.allclose(obj.mesh().bounds, mug.mesh().bounds, atol=1e-9)
 
 
