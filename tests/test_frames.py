@@ -136,7 +136,8 @@ def test_a_teapots_spout_lid_and_handle_are_found_from_its_meshes():
 def real_mugs():
     from partwarp.objects.importing import load_objects
 
-    return load_objects(REAL / "mugs", "mug", up="y", scale=0.18, collision=False)
+    # up detected: one ShapeNet mug of the set is modelled upside down (-y up)
+    return load_objects(REAL / "mugs", "mug", scale=0.18, collision=False)
 
 
 @pytest.fixture(scope="module")
