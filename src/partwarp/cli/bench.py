@@ -74,6 +74,7 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
 def _bench(args: argparse.Namespace) -> int:
     from partwarp.bench import prepare, run_benchmark, summarize, summary_table
     from partwarp.cache import ModelCache
+    from partwarp.objects.convex import progress_shown
 
     config = _config(args)
     if args.out is not None:  # resumed, not refused, when it exists
@@ -83,8 +84,9 @@ def _bench(args: argparse.Namespace) -> int:
             check_output(path, args.force)
     if args.out is not None and args.out.exists():
         _say(args, _resuming(args.out, config))
-    train, test = (_load_all(specs, args.up, args.scale)
-                   for specs in (args.train_objects, args.test_objects))
+    with progress_shown(not args.quiet):
+        train, test = (_load_all(specs, args.up, args.scale)
+                       for specs in (args.train_objects, args.test_objects))
     # lessons learned in a pool would print over each other: their models train quietly
     serial = args.workers == 1 or config.demos == 1
     bench = prepare(config, train, test, workers=args.workers, progress=not args.quiet,

@@ -122,6 +122,7 @@ def _sample(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
+    from partwarp.objects.convex import progress_shown
     from partwarp.objects.importing import import_mesh, load_part_folder
     from partwarp.objects.saved import save_object
 
@@ -129,10 +130,11 @@ def _import(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"{args.source} does not exist")
     check_writable(args.out, folder=True)
     options = {"up": args.up, "scale": args.scale, "collision": not args.no_collision}
-    if args.source.is_dir():
-        obj = load_part_folder(args.source, category=args.category, **options)
-    else:
-        obj = import_mesh(args.source, args.category, **options)
+    with progress_shown():
+        if args.source.is_dir():
+            obj = load_part_folder(args.source, category=args.category, **options)
+        else:
+            obj = import_mesh(args.source, args.category, **options)
     save_object(obj, args.out, overwrite=args.force)
     for name, part in obj.parts.items():
         print(f"  {name}: {len(part.mesh.faces)} faces, watertight={part.mesh.is_watertight}, "

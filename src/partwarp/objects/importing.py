@@ -18,7 +18,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from partwarp.objects.base import Part, PartObject
-from partwarp.objects.convex import convex_pieces
+from partwarp.objects.convex import part_pieces
 from partwarp.objects.registry import FAMILIES
 from partwarp.objects.repair import repair_mesh
 from partwarp.objects.segment import SEGMENTERS, segment_mesh
@@ -200,10 +200,7 @@ def _assemble(category: str, meshes: Mapping[str, trimesh.Trimesh], recenter: bo
     if recenter:
         offset = -base_center(list(meshes.values()))
         meshes = {name: _translated(m, offset) for name, m in meshes.items()}
-    if collision:
-        pieces = {name: tuple(convex_pieces(m, cache_dir=cache_dir)) for name, m in meshes.items()}
-    else:
-        pieces = {name: () for name in meshes}
+    pieces = part_pieces(meshes, cache_dir) if collision else {name: () for name in meshes}
     parts = {name: Part(name, m, pieces[name]) for name, m in meshes.items()}
     return PartObject(category, parts)
 
