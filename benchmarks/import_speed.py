@@ -2,7 +2,8 @@
 
 Every object of every folder is imported in a child process of its own with an empty
 convex-piece cache: first whole, as ``partwarp objects import`` does (wall and CPU time, CPU
-counting every thread), then part by part (the decomposition of each part alone). With
+counting every thread and child process), then part by part (the decomposition of each part
+alone). With
 ``--before-src`` each object is also imported by the code under that ``src`` folder (e.g. a
 checkout of main), so both are measured on the same machine at the same time. The pieces of
 both are measured by ``partwarp.objects.collision_quality.collision_quality``; a mug's (or a
@@ -27,7 +28,7 @@ import numpy as np
 HOLDERS = {"mug": ("cup", "handle"), "teapot": ("body", "handle")}  # (wall, handle) per category
 
 CHILD = """
-import json, sys, tempfile, time
+import json, resource, sys, tempfile, time
 from pathlib import Path
 import numpy as np
 from partwarp.objects.convex import convex_pieces
@@ -35,10 +36,13 @@ from partwarp.objects.importing import import_mesh, load_part_folder
 path, category, up, out = Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[5]
 scale = float(sys.argv[4])
 load = load_part_folder if path.is_dir() else import_mesh
+def cpu_time():  # this process's threads and the processes it ran (CoACD's, after main)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
 def timed(call):
-    wall, cpu = time.perf_counter(), time.process_time()
+    wall, cpu = time.perf_counter(), cpu_time()
     result = call()
-    return result, time.perf_counter() - wall, time.process_time() - cpu
+    return result, time.perf_counter() - wall, cpu_time() - cpu
 with tempfile.TemporaryDirectory() as cache:
     obj, wall, cpu = timed(lambda: load(path, category, up=up, scale=scale, cache_dir=cache))
 record = {"wall_s": wall, "cpu_s": cpu, "parts": {}}
@@ -119,8 +123,12 @@ def _measure(category: str, out: str) -> dict:
                                         data[f"{name}/piece{i}/faces"], process=False)
                         for i in range(count)]
     wall, handle = HOLDERS.get(category, (None, None))
-    free = (handle_gap_point(meshes[wall], meshes[handle])[None]
-            if wall in meshes and handle in meshes else None)
+    free = None
+    if wall in meshes and handle in meshes:
+        try:
+            free = handle_gap_point(meshes[wall], meshes[handle])[None]
+        except ValueError as exc:  # a handle without a hole at mid-height: nothing to keep free
+            print(f"  {out}: {exc}", flush=True)
     for name, part in record["parts"].items():
         quality = collision_quality(meshes[name], pieces[name], free)
         part.update(pieces=len(pieces[name]), coverage=quality.coverage,
@@ -144,9 +152,10 @@ def _write(path: Path, argv: list[str] | None, rows: list[dict], labels: list[st
     labels = sorted(labels, reverse=True)  # before, after
     lines = [*header("Import speed and collision quality of real meshes", argv),
              f"CoACD {version('coacd')}. Each object imported once, in a fresh process with an "
-             "empty convex-piece cache; CPU time counts all threads. Quality per part on 3000 "
-             "surface samples: coverage = share within 1.5 mm of the pieces (inside counts as "
-             "0); excess = distance from the pieces' outer surface to the part's surface (95th "
+             "empty convex-piece cache; CPU time counts all threads and child processes. "
+             "Quality per part on 3000 surface samples: coverage = share within 1.5 mm of the "
+             "pieces (inside counts as 0); excess = distance from the pieces' outer surface to "
+             "the part's surface (95th "
              "percentile, max); blocked = handle-hole centres inside a piece.", "",
              "## Median import time per category", "",
              "| category | objects | " + " | ".join(f"{x} wall s | {x} CPU s" for x in labels)

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from partwarp.objects import FAMILIES
+from partwarp.objects import FAMILIES, convex
 from partwarp.objects.collision_quality import collision_quality, handle_gap_point
-from partwarp.objects.convex import closed_shell, convex_pieces, part_pieces, progress_shown
+from partwarp.objects.convex import convex_pieces, part_pieces, progress_shown
 from partwarp.objects.importing import import_mesh
 from partwarp.objects.primitives import convex_hull
+from partwarp.objects.shell import closed_solid
 
 FAST_COACD = {"resolution": 200, "mcts_iterations": 8, "mcts_nodes": 6}
 REAL = Path(os.environ.get("PARTWARP_REAL_DATA",
@@ -53,7 +54,7 @@ def test_quality_catches_one_hull_bridging_the_handle(mug):
 
 
 @pytest.mark.parametrize("surface", ["open cup", "non-manifold"])
-def test_a_closed_shell_is_watertight_and_as_thick_as_asked(surface):
+def test_a_closed_solid_is_watertight_and_as_thick_as_asked(surface):
     sheet = _open_cup()
     points = sheet.sample(200, seed=0)
     wall = points[(points[:, 2] > 0.01) & (points[:, 2] < 0.09)] * [0.99, 0.99, 1]  # 0.4 mm in
@@ -63,7 +64,7 @@ def test_a_closed_shell_is_watertight_and_as_thick_as_asked(surface):
         sheet.merge_vertices()
         assert np.unique(sheet.edges_sorted, axis=0, return_counts=True)[1].max() == 3
     assert not sheet.is_watertight
-    shell = closed_shell(sheet, thickness=2e-3)
+    shell = closed_solid(sheet, thickness=2e-3)
     assert shell.is_watertight and shell.is_winding_consistent
     # the wall and the bottom meet at a right angle, where the shell is a little thinner
     assert 0.8 * sheet.area * 2e-3 < shell.volume < sheet.area * 2e-3
@@ -78,13 +79,19 @@ def test_an_open_cup_gets_pieces_on_its_wall_and_an_empty_inside(tmp_path):
     assert quality.meets(min_coverage=0.99, max_excess_p95_m=5e-3), quality
 
 
+def _boxes_crossing(union: bool) -> trimesh.Trimesh:
+    boxes = [trimesh.creation.box([0.1, 0.02, 0.02]), trimesh.creation.box([0.02, 0.1, 0.02])]
+    return (trimesh.boolean.union(boxes, engine="manifold") if union
+            else trimesh.util.concatenate(boxes))
+
+
 def test_parts_decompose_side_by_side_as_one_by_one(tmp_path, capsys):
-    meshes = {"big": trimesh.creation.box([0.04, 0.03, 0.02]),
-              "small": trimesh.creation.icosphere(subdivisions=1, radius=0.01)}
+    meshes = {"cup": _open_cup(sections=12), "cross": _boxes_crossing(union=True)}  # concave
     together = part_pieces(meshes, tmp_path / "a")
     assert capsys.readouterr().err == ""  # a library call is quiet
     for name, mesh in meshes.items():
         alone = convex_pieces(mesh, cache_dir=tmp_path / "b")
+        assert len(together[name]) >= 2
         assert [p.vertices.tolist() for p in together[name]] == [p.vertices.tolist()
                                                                    for p in alone]
     with progress_shown():
@@ -101,3 +108,22 @@ def test_a_real_mug_imports_with_pieces_that_cover_it_and_leave_the_handle_open(
     for name, part in mug.parts.items():
         quality = collision_quality(part.mesh, part.pieces, free, samples=1500)
         assert quality.meets(min_coverage=0.99, max_excess_p95_m=4e-3), (name, quality)
+
+
+def test_boxes_passing_through_each_other_are_united_first(tmp_path):
+    cross = _boxes_crossing(union=False)  # watertight, but CoACD unremeshed crashes on it
+    solid = closed_solid(cross)
+    assert solid.is_watertight and np.isclose(solid.volume, _boxes_crossing(union=True).volume)
+    pieces = convex_pieces(cross, cache_dir=tmp_path, **FAST_COACD)
+    assert collision_quality(cross, pieces, samples=1000).meets(min_coverage=0.99,
+                                                                max_excess_p95_m=1e-3)
+
+
+def test_a_crash_of_coacd_is_survived_by_remeshing_first(tmp_path, monkeypatch):
+    crash_unless_remeshing = ("import json, os, signal, sys\n"
+                              "if json.loads(sys.argv[2])['preprocess_mode'] == 'off':\n"
+                              "    os.kill(os.getpid(), signal.SIGSEGV)\n" + convex._COACD)
+    monkeypatch.setattr(convex, "_COACD", crash_unless_remeshing)
+    pieces = convex_pieces(trimesh.creation.box([0.02, 0.02, 0.02]), cache_dir=tmp_path,
+                           preprocess_resolution=15, **FAST_COACD)
+    assert len(pieces) == 1 and np.isclose(pieces[0].volume, 0.02 ** 3, rtol=0.05)

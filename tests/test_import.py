@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import functools
-
-import coacd
 import numpy as np
 import pytest
 import trimesh
@@ -137,11 +134,10 @@ def test_convex_pieces_are_cached_and_convex(tmp_path, monkeypatch):
     first = convex_pieces(ell, cache_dir=tmp_path, **FAST_COACD)
     assert len(list(tmp_path.glob("*.npz"))) == 1
 
-    @functools.wraps(coacd.run_coacd)  # its signature: the options are still checked
     def refuse(*args, **kwargs):
         raise AssertionError("CoACD ran again")
 
-    monkeypatch.setattr("coacd.run_coacd", refuse)  # the second call reads the cache
+    monkeypatch.setattr("partwarp.objects.convex._run_coacd", refuse)  # read from the cache
     second = convex_pieces(ell, cache_dir=tmp_path, **FAST_COACD)
     monkeypatch.undo()
     assert len(first) == len(second) >= 2  # an L is not convex

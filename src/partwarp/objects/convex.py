@@ -6,10 +6,11 @@ and the options. Cache files are npz archives (no pickle) named ``<sha256>.npz``
 
 CoACD decomposes closed surfaces. A watertight mesh goes in as it is, and its pieces fill its
 solid. Any other mesh (a single-sided cup wall, a kettle part open where it meets the body, a
-mesh with non-manifold edges) is first made a closed shell ``SHELL_THICKNESS_M`` thick around
-its surface (:func:`closed_shell`), and its pieces cover that shell. CoACD's own remeshing
-would make such a shell too, but from a voxel grid: 20k-240k triangles out of 100-7000, whose
-decomposition took nearly all of an import's time (20-50 s a part, 2 cores).
+mesh with non-manifold edges) is first made a closed shell 2 mm thick around its surface
+(:func:`partwarp.objects.shell.closed_solid`), and its pieces cover that shell. CoACD's own
+remeshing would make such a shell too, but from a voxel grid: 20k-240k triangles out of
+100-7000, whose decomposition took nearly all of an import's time (20-50 s a part, 2 cores).
+CoACD runs in a child process, which a crash of CoACD does not take the caller down with.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import hashlib
 import inspect
 import json
 import os
+import subprocess
 import sys
 import tempfile
 import warnings
@@ -30,18 +32,13 @@ from typing import Any
 
 import numpy as np
 import trimesh
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from tqdm import tqdm
 
 from partwarp.cache import cache_root
 from partwarp.fileformat import load_arrays, write_arrays
+from partwarp.objects.shell import closed_solid
 
 CACHE_VERSION = 2  # bump when the stored content changes meaning (2: open meshes as shells)
-
-SHELL_THICKNESS_M = 2e-3
-"""Thickness of the closed shell made around a mesh that is not watertight: 1 mm to each side
-of its surface, as thick as CoACD's own remeshing made a cup's wall."""
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "threshold": 0.08,
@@ -53,9 +50,9 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "seed": 0,
 }
 """CoACD options used unless overridden. ``threshold`` is CoACD's concavity bound (fraction of
-the bounding-box diagonal). ``preprocess_mode="off"``: CoACD gets closed surfaces only (a
-watertight mesh or :func:`closed_shell`), which need no remeshing, even where they intersect
-themselves. With that, 25 MCTS iterations took 10-30% more CPU than 10 on 7 real mugs and 2
+the bounding-box diagonal). ``preprocess_mode="off"``: CoACD gets closed surfaces only
+(:func:`~partwarp.objects.shell.closed_solid`), which need no remeshing, even where one
+intersects itself. With that, 25 MCTS iterations took 10-30% more CPU than 10 on 7 real mugs and 2
 kettles, for as much excess and 7% fewer pieces (``benchmarks/import_speed.py`` measures)."""
 
 
@@ -83,7 +80,8 @@ def convex_pieces(mesh: trimesh.Trimesh, cache_dir: str | Path | None = None,
                   **coacd_options: Any) -> list[trimesh.Trimesh]:
     """Convex, watertight pieces whose union approximates the solid of ``mesh``.
 
-    A mesh that is not watertight stands for the shell :func:`closed_shell` makes around it.
+    An open mesh stands for a shell around its surface
+    (:func:`~partwarp.objects.shell.closed_solid`).
     Runs ``coacd.run_coacd`` with ``DEFAULT_OPTIONS`` updated by ``coacd_options`` and takes
     the convex hull of every piece (CoACD's pieces are not guaranteed to be closed); pieces too
     flat to have a hull are dropped. The result is stored in ``cache_dir`` (default
@@ -103,12 +101,7 @@ def convex_pieces(mesh: trimesh.Trimesh, cache_dir: str | Path | None = None,
     file = folder / f"{_cache_key(vertices, faces, options)}.npz"
     stored = _read_cache(file)
     if stored is None:
-        closed = (_outward(mesh) if mesh.is_watertight and mesh.is_winding_consistent
-                  else closed_shell(mesh))
-        coacd.set_log_level("error")
-        raw = coacd.run_coacd(coacd.Mesh(np.asarray(closed.vertices, dtype=np.float64),
-                                         np.asarray(closed.faces, dtype=np.int64)), **options)
-        stored = _hull_arrays([v for v, _ in raw])
+        stored = _hull_arrays(_run_coacd(closed_solid(mesh), options))
         _write_cache(file, stored)
     return [trimesh.Trimesh(v, f, process=False) for v, f in zip(*stored, strict=True)]
 
@@ -140,65 +133,35 @@ def part_pieces(meshes: Mapping[str, trimesh.Trimesh], cache_dir: str | Path | N
     return {name: done[name] for name in meshes}
 
 
-def closed_shell(mesh: trimesh.Trimesh, thickness: float = SHELL_THICKNESS_M) -> trimesh.Trimesh:
-    """A closed surface ``thickness`` thick around the surface of ``mesh``: its solid is the
-    surface grown by ``thickness / 2`` to each side.
-
-    The surface is first cut along every edge that does not join exactly two faces with
-    opposite windings (its boundary, non-manifold edges, flipped faces) and at every vertex
-    where faces meet only there, so each sheet is an oriented manifold. Each sheet is then
-    copied ``thickness / 2`` out along its vertex normals and as far in (wound the other way),
-    and the two copies are joined by a strip along every cut. The result is watertight and
-    oriented; it intersects itself where the surface does or where it bends more tightly than
-    ``thickness / 2``, which CoACD without remeshing takes.
-    """
-    sheets = _oriented_sheets(mesh)
-    vertices, faces = np.asarray(sheets.vertices), np.asarray(sheets.faces)
-    count = len(vertices)
-    offset = sheets.vertex_normals * (thickness / 2)
-    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)  # every face's edges, as wound
-    _, edge, uses = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True,
-                              return_counts=True)
-    a, b = directed[uses[edge.ravel()] == 1].T  # cut edges, each used by one face
-    strip = np.vstack([np.column_stack([b, a, a + count]),
-                       np.column_stack([a + count, b + count, b])])
-    return trimesh.Trimesh(np.vstack([vertices + offset, vertices - offset]),
-                           np.vstack([faces, faces[:, ::-1] + count, strip]), process=False)
+_COACD = """\
+import json, sys
+import coacd, numpy as np
+mesh = np.load(sys.argv[1])
+coacd.set_log_level("error")
+pieces = coacd.run_coacd(coacd.Mesh(mesh["vertices"], mesh["faces"]), **json.loads(sys.argv[2]))
+np.savez(sys.argv[3], *[np.asarray(v, dtype=np.float64) for v, _ in pieces])
+"""
 
 
-def _outward(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """A closed ``mesh`` wound with its normals out (CoACD's volumes need it)."""
-    if mesh.volume >= 0:
-        return mesh
-    return trimesh.Trimesh(mesh.vertices, np.asarray(mesh.faces)[:, ::-1], process=False)
-
-
-def _oriented_sheets(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """``mesh`` with a vertex of its own for every fan of faces around each vertex, where faces
-    in a fan join across edges that exactly two faces share with opposite windings."""
-    faces = np.asarray(mesh.faces)
-    corner = np.arange(faces.size).reshape(-1, 3)  # corner (face f, k) holds faces[f, k]
-    start = corner.ravel()  # half-edge of corner c runs from it to the next corner of its face
-    end = corner[:, [1, 2, 0]].ravel()
-    _, edge, uses = np.unique(np.sort(faces.ravel()[np.column_stack([start, end])], axis=1),
-                              axis=0, return_inverse=True, return_counts=True)
-    edge = edge.ravel()
-    twice = np.flatnonzero(uses[edge] == 2)
-    pairs = twice[np.argsort(edge[twice], kind="stable")].reshape(-1, 2)
-    h, g = pairs[:, 0], pairs[:, 1]
-    v = faces.ravel()
-    opposite = (v[start[h]] == v[end[g]]) & (v[end[h]] == v[start[g]])
-    h, g = h[opposite], g[opposite]
-    # h runs a -> b and g runs b -> a: their corners at a are one vertex, and at b
-    links = np.concatenate([np.column_stack([start[h], end[g]]),
-                            np.column_stack([end[h], start[g]])])
-    graph = coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])),
-                       shape=(faces.size, faces.size))
-    _, label = connected_components(graph, directed=False)
-    first = np.zeros(label.max() + 1, dtype=np.int64)
-    first[label[::-1]] = np.arange(faces.size)[::-1]  # one corner of each new vertex
-    return trimesh.Trimesh(np.asarray(mesh.vertices)[v[first]], label.reshape(-1, 3),
-                           process=False)
+def _run_coacd(closed: trimesh.Trimesh, options: dict[str, Any]) -> list[np.ndarray]:
+    """The vertices of CoACD's pieces of the closed mesh ``closed``, computed in a process of
+    its own: on some input it does not remesh CoACD crashes the process. After a crash it runs
+    again, remeshing first (``preprocess_mode="auto"``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        given, out = Path(tmp) / "mesh.npz", Path(tmp) / "pieces.npz"
+        np.savez(given, vertices=np.asarray(closed.vertices, dtype=np.float64),
+                 faces=np.asarray(closed.faces, dtype=np.int64))
+        for mode in dict.fromkeys([options["preprocess_mode"], "auto"]):
+            run = subprocess.run([sys.executable, "-c", _COACD, str(given),
+                                  json.dumps({**options, "preprocess_mode": mode}), str(out)],
+                                 capture_output=True, text=True)
+            if run.returncode == 0:
+                with np.load(out) as pieces:
+                    return [pieces[f"arr_{i}"] for i in range(len(pieces.files))]
+            if run.returncode > 0:  # an error, not a crash: it would fail again
+                break
+    raise RuntimeError(f"CoACD failed on a closed mesh of {len(closed.faces)} faces "
+                       f"(exit code {run.returncode}): {run.stderr.strip()[-500:]}")
 
 
 def _cache_key(vertices: np.ndarray, faces: np.ndarray, options: dict[str, Any]) -> str:
