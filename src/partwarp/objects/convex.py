@@ -24,7 +24,7 @@ import sys
 import tempfile
 import warnings
 from collections.abc import Iterator, Mapping
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from contextlib import contextmanager
 from contextvars import ContextVar
 from pathlib import Path
@@ -129,8 +129,12 @@ def part_pieces(meshes: Mapping[str, trimesh.Trimesh], cache_dir: str | Path | N
     # the largest parts first, so that no core waits alone for a big part started last
     order = sorted(meshes, key=lambda name: -len(meshes[name].faces))
     with bar, ThreadPoolExecutor(min(len(meshes), os.cpu_count() or 1) or 1) as pool:
-        done = dict(zip(order, pool.map(decompose, order), strict=True))
-    return {name: done[name] for name in meshes}
+        futures = {name: pool.submit(decompose, name) for name in order}
+        pending = set(futures.values())
+        while pending:  # the bar's clock ticks while a part takes long
+            pending = wait(pending, timeout=1.0, return_when=FIRST_EXCEPTION).not_done
+            bar.refresh()
+        return {name: futures[name].result() for name in meshes}
 
 
 _COACD = """\
