@@ -9,7 +9,7 @@ solid. Any other mesh (a single-sided cup wall, a kettle part open where it meet
 mesh with non-manifold edges) is first made a closed shell 2 mm thick around its surface
 (:func:`partwarp.objects.shell.closed_solid`), and its pieces cover that shell. CoACD's own
 remeshing would make such a shell too, but from a voxel grid: 20k-240k triangles out of
-100-7000, whose decomposition took nearly all of an import's time (20-50 s a part, 2 cores).
+100-7000, whose decomposition took nearly all of an import's time (15-50 s CPU a part).
 CoACD runs in a child process, which a crash of CoACD does not take the caller down with.
 """
 
@@ -24,7 +24,7 @@ import sys
 import tempfile
 import warnings
 from collections.abc import Iterator, Mapping
-from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+from concurrent.futures import ThreadPoolExecutor, wait
 from contextlib import contextmanager
 from contextvars import ContextVar
 from pathlib import Path
@@ -132,7 +132,7 @@ def part_pieces(meshes: Mapping[str, trimesh.Trimesh], cache_dir: str | Path | N
         futures = {name: pool.submit(decompose, name) for name in order}
         pending = set(futures.values())
         while pending:  # the bar's clock ticks while a part takes long
-            pending = wait(pending, timeout=1.0, return_when=FIRST_EXCEPTION).not_done
+            pending = wait(pending, timeout=1.0).not_done
             bar.refresh()
         return {name: futures[name].result() for name in meshes}
 
