@@ -70,6 +70,9 @@ def main(argv: list[str] | None = None) -> int:
                         "package under this folder (the code before a change)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/import_speed.md"))
     args = parser.parse_args(argv)
+    from common import header
+
+    head = header("Import speed and collision quality of real meshes", argv)
     after_src = Path(__file__).resolve().parents[1] / "src"
     codes = {"after": after_src} | ({"before": args.before_src.resolve()}
                                     if args.before_src else {})
@@ -87,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
                     row["runs"][label] = _measure(category, out)
                 rows.append(row)
                 print(_row_line(row), flush=True)
-    _write(args.out, argv, rows, list(codes))
+    _write(args.out, head, rows, list(codes))
     return 0
 
 
@@ -144,13 +147,13 @@ def _row_line(row: dict) -> str:
         for label, r in row["runs"].items())
 
 
-def _write(path: Path, argv: list[str] | None, rows: list[dict], labels: list[str]) -> None:
+def _write(path: Path, head: list[str], rows: list[dict], labels: list[str]) -> None:
     from importlib.metadata import version
 
-    from common import header, write_lines
+    from common import write_lines
 
     labels = sorted(labels, reverse=True)  # before, after
-    lines = [*header("Import speed and collision quality of real meshes", argv),
+    lines = [*head, f"Load average at the end {os.getloadavg()[0]:.1f}. "
              f"CoACD {version('coacd')}. Each object imported once, in a fresh process with an "
              "empty convex-piece cache; CPU time counts all threads and child processes. "
              "Quality per part on 3000 surface samples: coverage = share within 1.5 mm of the "

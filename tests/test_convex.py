@@ -20,7 +20,9 @@ from partwarp.objects.shell import closed_solid
 FAST_COACD = {"resolution": 200, "mcts_iterations": 8, "mcts_nodes": 6}
 REAL = Path(os.environ.get("PARTWARP_REAL_DATA",
                            Path(__file__).resolve().parents[1].parent / "shared/data/real"))
-CHEAPEST_MUG = "1a1c0a8d4bad82169f0594e65f756cf5.obj"  # ShapeNet: y-up, x0.18 is a real size
+# ShapeNet, y-up, x0.18 a real size: the cheapest mug whose cup is open and non-manifold (a
+# cheaper one is watertight, which needs no closed_solid)
+REAL_MUG = "4b7888feea81219ab5f4a9188bfa0ef6.obj"
 
 
 @pytest.fixture(scope="module")
@@ -99,10 +101,10 @@ def test_parts_decompose_side_by_side_as_one_by_one(tmp_path, capsys):
     assert "convex pieces" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not (REAL / "mugs" / CHEAPEST_MUG).is_file(),
+@pytest.mark.skipif(not (REAL / "mugs" / REAL_MUG).is_file(),
                     reason=f"no real meshes at {REAL} (set PARTWARP_REAL_DATA)")
 def test_a_real_mug_imports_with_pieces_that_cover_it_and_leave_the_handle_open(tmp_path):
-    mug = import_mesh(REAL / "mugs" / CHEAPEST_MUG, "mug", up="y", scale=0.18,
+    mug = import_mesh(REAL / "mugs" / REAL_MUG, "mug", up="y", scale=0.18,
                       cache_dir=tmp_path)
     free = handle_gap_point(mug.parts["cup"].mesh, mug.parts["handle"].mesh)[None]
     for name, part in mug.parts.items():
