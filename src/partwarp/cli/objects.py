@@ -128,6 +128,7 @@ def _sample(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
+    from partwarp.objects.convex import progress_shown
     from partwarp.objects.importing import import_mesh, load_part_folder
     from partwarp.objects.plausible import ImplausibleSizeError
     from partwarp.objects.saved import save_object
@@ -137,7 +138,7 @@ def _import(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"{args.source} does not exist")
     check_writable(args.out, folder=True)
     options = {"up": args.up, "scale": args.scale, "collision": not args.no_collision}
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught, progress_shown():
         warnings.simplefilter("always")
         try:
             if args.source.is_dir():

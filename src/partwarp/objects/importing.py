@@ -26,7 +26,7 @@ import numpy as np
 import trimesh
 
 from partwarp.objects.base import Part, PartObject
-from partwarp.objects.convex import convex_pieces
+from partwarp.objects.convex import part_pieces
 from partwarp.objects.frames import measure_frames
 from partwarp.objects.plausible import check_size, segmentation_warnings
 from partwarp.objects.registry import FAMILIES
@@ -253,10 +253,7 @@ def _assemble(category: str, meshes: Mapping[str, trimesh.Trimesh], recenter: bo
     if recenter:
         offset = -base_center(list(meshes.values()))
         meshes = {name: _translated(m, offset) for name, m in meshes.items()}
-    if collision:
-        pieces = {name: tuple(convex_pieces(m, cache_dir=cache_dir)) for name, m in meshes.items()}
-    else:
-        pieces = {name: () for name in meshes}
+    pieces = part_pieces(meshes, cache_dir) if collision else {name: () for name in meshes}
     parts = {name: Part(name, m, pieces[name]) for name, m in meshes.items()}
     frames, sizes = measure_frames(category, meshes)
     return PartObject(category, parts, frames=frames, sizes=sizes)
