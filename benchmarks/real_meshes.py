@@ -42,7 +42,6 @@ def settings(args: argparse.Namespace, work: Path) -> dict[str, list[str]]:
     """Setting name -> its ``partwarp bench`` arguments (those its folders allow)."""
     common = ["--trials", str(args.trials), "--demos", str(args.demos), "--workers",
               str(args.workers), "--seed", str(args.seed), "--quiet"]
-    scale = [f"--scale={c}={s}" for c, s in SCALES.items()]
     runs: dict[str, list[str]] = {}
     if args.mugs:
         mugs = ["--test-objects", f"mug={args.mugs}"]
@@ -57,9 +56,17 @@ def settings(args: argparse.Namespace, work: Path) -> dict[str, list[str]]:
         if args.bowls:
             runs["bowls"] = ["--task", "bowl-on-mug", "--test-objects", f"bowl={args.bowls}",
                              "--test-objects", f"mug={args.mugs}"]
-    return {name: [*a, *common, *scale, "--out", str(work / f"{name}.jsonl"),
+    return {name: [*a, *common, *units(a), "--out", str(work / f"{name}.jsonl"),
                    "--json", str(work / f"{name}.json"), "--force"]
             for name, a in runs.items()}
+
+
+def units(bench_args: list[str]) -> list[str]:
+    """``--scale CATEGORY=S`` for each category whose objects the arguments give."""
+    given = {spec.partition("=")[0] for flag, spec in zip(bench_args, bench_args[1:],
+                                                           strict=False)
+             if flag in ("--test-objects", "--train-objects")}
+    return [f"--scale={c}={SCALES[c]}" for c in sorted(given)]
 
 
 def split_folder(folder: Path, n_train: int, into: Path) -> tuple[Path, Path]:
