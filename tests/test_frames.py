@@ -92,24 +92,23 @@ def test_a_mesh_too_unlike_its_kind_gets_no_frames_and_a_warning():
         assert measure_frames("bowl", {"bowl": ring}) == ({}, {})
 
 
-@pytest.mark.parametrize(("dist", "seed"), [("train", 0), ("wide", 2), ("narrow", 1)])
-def test_a_racks_peg_is_found_from_its_meshes(dist, seed):
-    rack = get_family("rack").sample(dist, np.random.default_rng(seed))
-    frames, sizes = _measured(rack)
-    for name in ("peg_base", "peg_tip", "trunk_top"):
-        _assert_frame(frames[name], rack.frames[name], 1.0, 1.0)
-    for name in ("peg_radius", "peg_length", "trunk_radius", "trunk_height"):
-        assert sizes[name] == pytest.approx(rack.sizes[name], abs=5e-4)
+RACK = (("peg_base", "peg_tip", "trunk_top"),
+                 ("peg_radius", "peg_length", "trunk_radius", "trunk_height"), 5e-4)
+BOWL = (("base", "rim", "inside_bottom"), ("rim_radius", "outer_radius", "height", "foot_radius"),
+        1e-3)
 
 
-@pytest.mark.parametrize(("dist", "seed"), [("train", 0), ("wide", 1)])
-def test_a_bowls_rim_and_sizes_are_found_from_its_mesh(dist, seed):
-    bowl = get_family("bowl").sample(dist, np.random.default_rng(seed))
-    frames, sizes = _measured(bowl)
-    for name in ("base", "rim", "inside_bottom"):
-        _assert_frame(frames[name], bowl.frames[name], 1.0, 1.0)
-    for name in ("rim_radius", "outer_radius", "height", "foot_radius"):
-        assert sizes[name] == pytest.approx(bowl.sizes[name], abs=1e-3)
+@pytest.mark.parametrize(("family", "dist", "seed", "expected"), [
+    ("rack", "train", 0, RACK), ("rack", "wide", 2, RACK),
+    ("rack", "narrow", 1, RACK), ("bowl", "train", 0, BOWL), ("bowl", "wide", 1, BOWL)])
+def test_a_racks_peg_and_a_bowls_rim_are_found_from_their_meshes(family, dist, seed, expected):
+    obj = get_family(family).sample(dist, np.random.default_rng(seed))
+    frames, sizes = _measured(obj)
+    frame_names, size_names, size_tolerance = expected
+    for name in frame_names:
+        _assert_frame(frames[name], obj.frames[name], 1.0, 1.0)
+    for name in size_names:
+        assert sizes[name] == pytest.approx(obj.sizes[name], abs=size_tolerance)
 
 
 def test_a_teapots_spout_lid_and_handle_are_found_from_its_meshes():
