@@ -141,6 +141,14 @@ def test_skills_settle_on_a_set_down_bowl_and_not_on_a_hung_mug(bench):
     assert lesson.decisions()["iw"] == {"settle": rests, "relations": [["whole", "whole"]]}
 
 
+def test_iw_learns_with_models_of_its_own_recipe(bench):
+    skills = bench.lessons[0].skills
+    psw, iw = (skills[m].child_model.whole.metadata for m in ("psw", "iw"))
+    assert (psw["n_examples"], iw["n_examples"]) == (bench.config.n_train, 10)
+    parts = len(skills["iw"].child_model.part_names)  # dense: a part model's points per part
+    assert iw["cpd"]["points"] == parts * psw["cpd"]["points"] == parts * SMALL_MODELS["cpd_points"]
+
+
 def test_a_trial_depends_only_on_seed_and_index(world, bench, smoke):
     # trial 1 of the run (in the run's own world, after trial 0) against trial 1 alone, in a
     # world other tests have used

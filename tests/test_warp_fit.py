@@ -191,3 +191,15 @@ def test_no_object_in_metres_is_refused_by_the_cloud_checks(family):
 def test_bad_fit_options_are_refused_when_made(options, message):
     with pytest.raises(ValueError, match=message):
         FitOptions(**options)
+
+
+def test_a_scale_per_axis_fits_a_stretched_shape_that_one_scale_cannot(data):
+    model, _ = data
+    stretch = np.array([1.15, 1.0, 0.9])
+    pose = _pose(np.random.default_rng(6), True)
+    cloud = transform_points(pose, stretch * model.generate_points(None))
+    pinned = {"prior_weight": 1e6, "scale_std": 1e3}  # the mean shape: only scale stretches it
+    per_axis = fit_shape(model, cloud, rng=0, options=FitOptions(axis_scale=True, **pinned))
+    one = fit_shape(model, cloud, rng=0, options=FitOptions(**pinned))
+    np.testing.assert_allclose(per_axis.scale, stretch, atol=0.01)
+    assert per_axis.chamfer_m < 0.5 * one.chamfer_m

@@ -42,6 +42,7 @@ from partwarp.relations import (
     partners,
 )
 from partwarp.warp import Fit, FitOptions, ModelFileError, ShapeModel, fit_shape, train_shape_model
+from partwarp.warp.model import CPD_POINTS
 
 FORMAT_NAME = "partwarp.category"
 FORMAT_VERSION = 2  # 2: tilting parts
@@ -126,14 +127,17 @@ class CategoryModel:
 
 def train_category(objects: Sequence[PartObject], rng: RandomLike = 0, *,
                    rule: LabelRule | None = None, progress: bool = False,
-                   metadata: Mapping | None = None, **train_options) -> CategoryModel:
+                   metadata: Mapping | None = None, dense_whole: bool = False,
+                   **train_options) -> CategoryModel:
     """Train part models, a whole-object model and the parts' relations from K objects.
 
     The objects share a category and pose (upright, origin at the base). A pair of parts is
     adjacent when it is (:func:`partwarp.relations.find_adjacency`) on most training objects.
     ``rule`` decides "near" (default: the paper's, r = 0.4); ``progress`` shows a progress
     bar; ``metadata`` is stored in every model file; ``train_options`` go to
-    :func:`partwarp.warp.train_shape_model`.
+    :func:`partwarp.warp.train_shape_model`; ``dense_whole``: the whole-object model's CPD
+    registers as many points per part as a part model's does (``cpd_points`` times the parts;
+    interaction warping registers dense clouds), else as many as one part model's.
     """
     rng = as_generator(rng)
     rule = rule or LabelRule()
@@ -156,8 +160,10 @@ def train_category(objects: Sequence[PartObject], rng: RandomLike = 0, *,
     for name in tqdm([*names, WHOLE], desc=f"training {meta['category']} models",
                      disable=not progress, leave=None):  # under another bar: gone when done
         meshes = [o.mesh() if name == WHOLE else o.parts[name].mesh for o in objects]
-        models[name] = train_shape_model(meshes, rng, metadata={**meta, "part": name},
-                                         **train_options)
+        options = dict(train_options)
+        if name == WHOLE and dense_whole:
+            options["cpd_points"] = len(names) * options.get("cpd_points", CPD_POINTS)
+        models[name] = train_shape_model(meshes, rng, metadata={**meta, "part": name}, **options)
     whole = models.pop(WHOLE)
     # label each canonical's points against the other parts of the object it came from
     labels, thresholds = {}, {}

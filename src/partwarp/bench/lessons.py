@@ -6,7 +6,10 @@ training pair; checked in the simulator) and one skill learned per method. Lesso
 everything from its own seed ``[seed, LESSON_STREAM, d]`` (its training objects from
 ``[seed, LESSON_STREAM, d, i]``), apart from the trials' streams ``[seed, i]``: the lessons of
 a run with ``demos = K`` are the first K of any longer run's, and no trial's test objects repeat
-a training draw.
+a training draw. A method whose recipe trains its models otherwise (:func:`model_recipe`: IW's
+on 10 objects, its whole-object model with dense CPD) gets models of its own, trained on the
+first ``n`` of the same series from the stream ``[seed, LESSON_STREAM, d, MODELS_STREAM, n]``:
+the run's own models, demonstration and other skills are what they are without it.
 """
 
 from __future__ import annotations
@@ -33,9 +36,11 @@ from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import World
 from partwarp.skill import Demonstration, Skill, learn_skill
+from partwarp.skill.method import get_method
 from partwarp.tasks import Scene, Task, get_task, sample_scene
 
 LESSON_STREAM = stream_key("lesson")
+MODELS_STREAM = stream_key("models")
 
 Trainer = Callable[..., CategoryModel]
 """Makes a category model: ``trainer(objects, rng, **train_options)``, like
@@ -81,7 +86,8 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     """Learn ``config.demos`` lessons (module docstring), in ``workers`` processes.
 
     ``train_objects``: category -> objects replacing the built-in ``train_dist`` draws (the
-    first ``n_train`` are used, by every lesson: then the lessons differ in their scenes);
+    first ``n_train`` (or a method's own ``Method.n_train``) are used, by every lesson: then
+    the lessons differ in their scenes);
     ``trainer`` makes each category model, child first, from the lesson's rng, which the
     demonstration then goes on drawing from (default :func:`partwarp.category.train_category`;
     :meth:`partwarp.cache.ModelCache.train` reads them from disk instead), with
@@ -91,7 +97,8 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
         raise ValueError(f"workers must be at least 1, got {workers}")
     learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options)
     task = get_task(config.task)  # a lesson's steps: its category models, demonstration, skills
-    steps = len({task.child, task.parent}) + 1 + len(config.methods)
+    models = len({task.child, task.parent}) * len(model_recipes(config))
+    steps = models + 1 + len(config.methods)
     bar = tqdm(total=config.demos * steps, desc=f"{config.task}: learning from demonstrations",
                unit="step", disable=not progress, file=sys.stderr)
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
@@ -113,6 +120,24 @@ def ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+Recipe = tuple[int, bool]
+"""How a method's category models are trained: objects per category, and whether the
+whole-object model's CPD is dense (``train_category``'s ``dense_whole``)."""
+
+
+def model_recipe(config: BenchConfig, method: str) -> Recipe:
+    """The recipe of ``method``'s models (``Method.n_train``, ``Method.dense_whole``; the run's
+    ``n_train`` where the method names none)."""
+    m = get_method(method)
+    return m.n_train or config.n_train, m.dense_whole
+
+
+def model_recipes(config: BenchConfig) -> tuple[Recipe, ...]:
+    """The recipes of the run's models: the run's own first, then the methods' own."""
+    recipes = [(config.n_train, False)] + [model_recipe(config, m) for m in config.methods]
+    return tuple(dict.fromkeys(recipes))
+
+
 def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]],
                   trainer: Trainer, train_options: Mapping[str, Any], index: int, *,
                   step: Callable[[], object] = lambda: None) -> Lesson:
@@ -122,14 +147,21 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
     rng = np.random.default_rng(seed)
     # one BLAS thread, as in the trials' workers: the same arithmetic in any process
     with threadpool_limits(1), World() as world:
-        objects = {c: list(given[c][:config.n_train]) if c in given
-                   else get_family(c).sample_many(config.train_dist, config.n_train, seed)
-                   for c in (task.child, task.parent)}
-        models = {}
-        for category, objs in objects.items():
-            models[category] = trainer(objs, rng, **train_options)
-            step()
-        child, parent = _demo_objects(task, objects, config, rng)
+        recipes = model_recipes(config)
+        objects = {n: {c: list(given[c][:n]) if c in given
+                       else get_family(c).sample_many(config.train_dist, n, seed)
+                       for c in (task.child, task.parent)} for n, _ in recipes}
+        models: dict[Recipe, dict[str, CategoryModel]] = {}
+        for recipe in recipes:  # the run's own first, from the lesson's stream
+            n, dense = recipe
+            own = recipe != recipes[0]
+            stream = np.random.default_rng([*seed, MODELS_STREAM, n]) if own else rng
+            whole = {"dense_whole": True} if dense else {}  # the run's models: keys as before
+            models[recipe] = {}
+            for category, objs in objects[n].items():
+                models[recipe][category] = trainer(objs, stream, **train_options, **whole)
+                step()
+        child, parent = _demo_objects(task, objects[config.n_train], config, rng)
         scene = sample_scene(child, parent, rng)
         demo = expert_demonstration(world, task, scene, *observe_scene(world, scene, config, rng))
         outcome = check_placement(world, task, scene, demo.transform)
@@ -139,7 +171,8 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
         step()
         skills = {}
         for m in config.methods:
-            skills[m] = learn_skill(demo, models[task.child], models[task.parent], method=m,
+            trained = models[model_recipe(config, m)]
+            skills[m] = learn_skill(demo, trained[task.child], trained[task.parent], method=m,
                                     rng=np.random.default_rng([*seed, stream_key(m)]),
                                     mode=config.pose_mode)
             step()

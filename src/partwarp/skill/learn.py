@@ -44,7 +44,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
 
     ``mode`` / ``parent_mode``: how the child and the parent are fitted, here and in every
     transfer (``upright``, or ``any`` pose); a parent that stands on the table stays upright
-    when only the child comes tilted.
+    when only the child comes tilted. ``options`` replace the method's fit settings
+    (``Method.fit``) in learning (:func:`transfer` takes its own).
 
     Relation sets are scored by the mean placement error (:func:`placement_error`: Chamfer, m,
     between the child's cloud at the predicted and at the demonstrated final pose) of the
@@ -85,7 +86,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
 
         def score(relations: RelationSet) -> float:
             return float(np.mean([placement_error(
-                place_relations(parts, relations, cf, pf, obs, rng)[0].transform, T,
+                place_relations(parts, relations, cf, pf, obs, rng,
+                                surface_weight=method.surface_weight)[0].transform, T,
                 np.concatenate(list(obs.values()))[::SCORE_STRIDE]) for cf, pf, obs, T in fitted]))
 
         contacts = {p: contact for p in pairs

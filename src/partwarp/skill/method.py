@@ -1,18 +1,22 @@
 """The methods: one pipeline, configured by a :class:`Method`.
 
 The child and parent are fitted as "units": their parts (PSW) or, for interaction warping, one
-unit ``"whole"`` per object; everything after the fit is the same code for both.
+unit ``"whole"`` per object; everything after the fit is the same code for both. A method also
+carries its recipe: how its units are fitted, how its final pose is computed and how many
+objects its models are trained on. IW's is its reference implementation's
+(ondrejbiza/shapewarping, compared point by point in docs/skills.md).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from partwarp.category import WHOLE, CategoryModel, Variant
-from partwarp.warp import ShapeModel
+from partwarp.skill.placement import SURFACE_WEIGHT
+from partwarp.warp import FitOptions, ShapeModel
 
 
 @dataclass(frozen=True)
@@ -20,19 +24,45 @@ class Method:
     """A configuration of the pipeline: how objects are fitted and whether relations are chosen.
 
     ``variant``: :func:`partwarp.category.fit_object`'s (``labels``, ``parts``, ``whole``);
-    ``select``: search the salient relation set (else keep every pair with contact).
+    ``select``: search the salient relation set (else keep every pair with contact);
+    ``fit``: the settings of every fit of its units, in learning and in transfers;
+    ``surface_weight``: the observed surfaces' share of the final pose fit
+    (:func:`partwarp.skill.placement.fit_placement`; 0: the Kabsch alignment of the interaction
+    points alone); ``n_train``: training objects per category of its models (None: the run's);
+    ``dense_whole``: their whole-object model registers as many CPD points per part as a part
+    model (:func:`partwarp.category.train_category`); :mod:`partwarp.bench.lessons` trains a
+    method's models apart when they differ from the run's.
     """
 
     name: str
     variant: Variant
     select: bool
+    fit: FitOptions = field(default_factory=FitOptions)
+    surface_weight: float = SURFACE_WEIGHT
+    n_train: int | None = None
+    dense_whole: bool = False
 
+    def __post_init__(self) -> None:
+        if not self.surface_weight >= 0:
+            raise ValueError(f"Method.surface_weight must be >= 0, got {self.surface_weight!r}")
+        if self.n_train is not None and self.n_train < 2:
+            raise ValueError(f"Method.n_train must be None or at least 2, got {self.n_train!r}")
+
+
+# Interaction warping as its reference runs it (run_warp.py, lib/ndf_interface.py,
+# lib/object_warping.py, learn_warp.py): every one of the 12 yaw starts optimised, not the best
+# few, with a scale per axis; the final pose the Kabsch alignment of the interaction points
+# alone; models of 10 training meshes (8 PCA dimensions follow: min(K - 1, 8)) whose
+# whole-object warps register dense clouds. What still differs is in docs/skills.md.
+IW_RECIPE = Method("iw", "whole", False,
+                   fit=FitOptions(n_refine=12, axis_scale=True),
+                   surface_weight=0.0, n_train=10, dense_whole=True)
 
 METHODS: dict[str, Method] = {m.name: m for m in (
     Method("psw", "labels", True),
     Method("psw-all-pairs", "labels", False),  # ablation: no relation selection
     Method("psw-no-labels", "parts", True),  # ablation: parts fitted without relational labels
-    Method("iw", "whole", False),  # interaction warping: one unit per object, one pair
+    IW_RECIPE,  # interaction warping: one unit per object, one pair
 )}
 
 

@@ -99,36 +99,48 @@ def relative_pose_error(T_a: np.ndarray, T_b: np.ndarray,
 
 def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.ndarray],
                   relations: Sequence[tuple[np.ndarray, np.ndarray]],
-                  starts: Sequence[np.ndarray], rng: np.random.Generator) -> Placement:
+                  starts: Sequence[np.ndarray], rng: np.random.Generator, *,
+                  surface_weight: float = SURFACE_WEIGHT) -> Placement:
     """Fit one rigid transform of the child (module docstring).
 
     ``observed[a]`` (n_a, 3): the child's seen part ``a``; ``targets[a]`` (m_a, 3): its
     reconstruction moved by the chosen relations (only parts present in both are used);
     ``relations``: per relation its child-side points (k, 3; the child at its start) and
     parent-side points (k, 3); ``starts``: (4, 4) initial guesses (the relations' own poses),
-    the one ending with the lowest residual wins.
+    the one ending with the lowest residual wins; ``surface_weight``: the surfaces' share
+    (0: the Kabsch alignment of the relations' points alone, interaction warping's final pose).
     """
     names = [n for n in targets if n in observed]
     if not names or not relations:
         raise ValueError("no observed child part is in a chosen relation")
-    clouds = [_subsample(np.asarray(observed[n]), ICP_POINTS, rng) for n in names]
-    surfaces = [(cloud, cKDTree(targets[n]), np.asarray(targets[n]))
-                for cloud, n in zip(clouds, names, strict=True)]
     pinned = (np.concatenate([child for child, _ in relations]),
               np.concatenate([parent for _, parent in relations]),
               np.concatenate([np.full(len(c), 1.0 / (len(c) * len(relations)))
                               for c, _ in relations]))
-    fits = [_icp(surfaces, pinned, T) for T in starts]
-    T, residual = min(fits, key=lambda fit: fit[1])
+    if surface_weight == 0:
+        T = kabsch(*pinned)
+        residual = _residual(T, pinned)
+    else:
+        clouds = [_subsample(np.asarray(observed[n]), ICP_POINTS, rng) for n in names]
+        surfaces = [(cloud, cKDTree(targets[n]), np.asarray(targets[n]))
+                    for cloud, n in zip(clouds, names, strict=True)]
+        T, residual = min((_icp(surfaces, pinned, T, surface_weight) for T in starts),
+                          key=lambda fit: fit[1])
     return Placement(T, residual, float(np.exp(-residual / CONFIDENCE_SCALE_M)))
 
 
+def _residual(T: np.ndarray, pinned: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+    """The weighted mean distance left between the relations' points moved by ``T``."""
+    source, target, weight = pinned
+    return float(weight @ np.linalg.norm(transform_points(T, source) - target, axis=1))
+
+
 def _icp(surfaces: list[tuple[np.ndarray, cKDTree, np.ndarray]],
-         pinned: tuple[np.ndarray, np.ndarray, np.ndarray], T: np.ndarray
-         ) -> tuple[np.ndarray, float]:
-    """Weighted trimmed ICP of ``surfaces`` (cloud, target tree, target points) with the fixed
-    correspondences ``pinned`` (source, target, weights summing to 1); the pose and the
-    relations' weighted mean residual."""
+         pinned: tuple[np.ndarray, np.ndarray, np.ndarray], T: np.ndarray,
+         surface_weight: float) -> tuple[np.ndarray, float]:
+    """Weighted trimmed ICP of ``surfaces`` (cloud, target tree, target points; together
+    ``surface_weight``) with the fixed correspondences ``pinned`` (source, target, weights
+    summing to 1); the pose and the relations' weighted mean residual."""
     source, target, weight = pinned
     n_surface = sum(len(cloud) for cloud, _, _ in surfaces)
     residual = np.inf
@@ -141,12 +153,11 @@ def _icp(surfaces: list[tuple[np.ndarray, cKDTree, np.ndarray]],
             dists.append(d)
         d = np.concatenate(dists)
         keep = d <= np.quantile(d, 1.0 - ICP_TRIM)
-        surface_weight = np.full(int(keep.sum()), SURFACE_WEIGHT / max(n_surface, 1))
+        surface = np.full(int(keep.sum()), surface_weight / max(n_surface, 1))
         T = kabsch(np.concatenate([np.concatenate(sources)[keep], source]),
                    np.concatenate([np.concatenate(matches)[keep], target]),
-                   np.concatenate([surface_weight, weight]))
-        new_residual = float(weight @ np.linalg.norm(transform_points(T, source) - target,
-                                                     axis=1))
+                   np.concatenate([surface, weight]))
+        new_residual = _residual(T, pinned)
         if abs(residual - new_residual) < 1e-7:
             break
         residual = new_residual

@@ -61,8 +61,10 @@ class Transfer:
 
 
 def fit_units(model: CategoryModel, seen: Observation, method: Method, mode: Mode,
-         rng: np.random.Generator, options: FitOptions | None) -> ObjectFit:
-    return fit_object(model, seen, mode=mode, variant=method.variant, rng=rng, options=options)
+              rng: np.random.Generator, options: FitOptions | None) -> ObjectFit:
+    """Fit the method's units of one object, with ``options`` or else the method's own."""
+    return fit_object(model, seen, mode=mode, variant=method.variant, rng=rng,
+                      options=options or method.fit)
 
 
 def _point_pairs(interactions: Mapping[Pair, InteractionPoints],
@@ -83,10 +85,11 @@ def _point_pairs(interactions: Mapping[Pair, InteractionPoints],
 def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping[str, ShapeModel],
                               Mapping[str, ShapeModel]],
            relations: RelationSet, child_fit: ObjectFit, parent_fit: ObjectFit,
-           observed: Mapping[str, np.ndarray], rng: np.random.Generator
-           ) -> tuple[Placement, dict[Pair, np.ndarray]]:
-    """The final pose fitted to ``relations`` (:func:`fit_placement`), and each relation's own
-    pose (the Kabsch alignment of its points alone)."""
+           observed: Mapping[str, np.ndarray], rng: np.random.Generator, *,
+           surface_weight: float) -> tuple[Placement, dict[Pair, np.ndarray]]:
+    """The final pose fitted to ``relations`` (:func:`fit_placement`, the surfaces weighing
+    ``surface_weight``), and each relation's own pose (the Kabsch alignment of its points
+    alone)."""
     child_units = skill_parts[1]
     pairs = _point_pairs(*skill_parts, relations, child_fit, parent_fit)
     if not pairs:
@@ -100,7 +103,8 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
         points = transform_points(fit.pose, fit.scale * surface_points(child_units[c], fit.latent))
         targets.setdefault(c, []).append(transform_points(T, points))
     placement = fit_placement(observed, {c: np.concatenate(t) for c, t in targets.items()},
-                              list(pairs.values()), list(poses.values()), rng)
+                              list(pairs.values()), list(poses.values()), rng,
+                              surface_weight=surface_weight)
     return placement, poses
 
 
@@ -108,7 +112,8 @@ def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
              parent: Observation | Mapping[str, np.ndarray], *, rng: RandomLike = 0,
              options: FitOptions | None = None) -> Transfer:
     """Place a new child A' relative to a new parent B', each given by its observation (or
-    just its segmented start clouds, world frame)."""
+    just its segmented start clouds, world frame); ``options`` replace the method's fit
+    settings (``skill.method.fit``)."""
     start = time.perf_counter()
     rng = as_generator(rng)
     method = skill.method
@@ -120,7 +125,8 @@ def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
     parent_units = unit_models(skill.parent_model, method)
     placement, poses = place_relations((skill.interactions, child_units, parent_units),
                                        skill.relations, child_fit, parent_fit,
-                                       unit_clouds(child.clouds, method), rng)
+                                       unit_clouds(child.clouds, method), rng,
+                                       surface_weight=method.surface_weight)
     anchor = next((p for _, p in poses), skill.relations[0][1])
     approach = parent_fit.fits[anchor].pose[:3, :3] @ skill.approach
     child_points = {n: f.points(child_units[n]) for n, f in child_fit.fits.items()}

@@ -48,7 +48,8 @@ from partwarp.warp.refine import Problem, refine
 class Fit:
     """The result of a fit: world points are ``pose @ (scale * model.generate_points(latent))``.
 
-    ``latent`` (d,); ``pose`` (4, 4) object -> world; ``cost``: the objective E at the optimum
+    ``latent`` (d,); ``pose`` (4, 4) object -> world; ``scale``: a float, or (3,) per model
+    axis (``FitOptions.axis_scale``); ``cost``: the objective E at the optimum
     (about 1 + prior when residuals are at the noise level); ``chamfer_m``: mean distance (metres)
     of the kept observed points to the model, the easiest number to judge a fit by;
     ``iterations``: Gauss-Newton steps of the winning start.
@@ -56,7 +57,7 @@ class Fit:
 
     latent: np.ndarray
     pose: np.ndarray
-    scale: float
+    scale: float | np.ndarray
     cost: float
     chamfer_m: float
     iterations: int
@@ -78,10 +79,11 @@ class Fit:
 
     def to_dict(self) -> dict:
         """JSON-friendly record."""
-        return {"latent": self.latent.tolist(), "pose": self.pose.tolist(), "scale": self.scale,
-                "cost": self.cost, "chamfer_m": self.chamfer_m, "iterations": self.iterations,
-                "time_s": self.time_s, "mode": self.mode, "n_starts": self.n_starts,
-                "n_observed": self.n_observed, **self.extra}
+        return {"latent": self.latent.tolist(), "pose": self.pose.tolist(),
+                "scale": np.asarray(self.scale).tolist(), "cost": self.cost,
+                "chamfer_m": self.chamfer_m, "iterations": self.iterations, "time_s": self.time_s,
+                "mode": self.mode, "n_starts": self.n_starts, "n_observed": self.n_observed,
+                **self.extra}
 
 
 def label_groups(observed_labels: Sequence[np.ndarray], model_labels: Sequence[np.ndarray],
@@ -165,13 +167,16 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
                                                     mode, opt)
     problem = Problem(model, x, groups, mode, opt, views)
     # every kept start gets a few steps, then only the cheapest goes on (most converge alike)
-    starts = [refine(problem, coarse_R[s], coarse_t[s], np.zeros(model.n_components), 0.0,
-                      opt.prune_iterations) for s in np.argsort(coarse_cost)[: opt.n_refine]]
+    unit_scale = np.zeros(3 if opt.axis_scale else 1)  # log-scale
+    starts = [refine(problem, coarse_R[s], coarse_t[s], np.zeros(model.n_components),
+                     unit_scale, opt.prune_iterations)
+              for s in np.argsort(coarse_cost)[: opt.n_refine]]
     _, v, R, t, scale, _, pruned = min(starts, key=lambda result: result[0])
     if opt.free_tilt:
         problem = Problem(model, x, groups, "any", opt, views, upright_start=R)
     # its best state is the new run's step 0, so the result is never worse
-    cost, v, R, t, scale, chamfer_m, iterations = refine(problem, R, t, v, np.log(scale),
+    cost, v, R, t, scale, chamfer_m, iterations = refine(problem, R, t, v,
+                                                          np.log(np.atleast_1d(scale)),
                                                           opt.max_iterations - pruned)
     return Fit(latent=v, pose=make_pose(R, t), scale=scale, cost=cost, chamfer_m=chamfer_m,
                iterations=pruned + iterations, time_s=time.perf_counter() - start_time, mode=mode,

@@ -30,6 +30,7 @@ from partwarp.geometry import chamfer, check_points, farthest_point_sampling
 from partwarp.warp.registration import register_nonrigid
 
 FORMAT_NAME = "partwarp.shape_model"
+CPD_POINTS = 300  # samples per example that CPD registers (train_shape_model's cpd_points)
 FORMAT_VERSION = 1
 _ARRAYS = ("points", "normals", "vertices", "faces", "mean", "components", "variances",
            "train_latents")
@@ -155,7 +156,7 @@ def train_shape_model(
     *,
     n_components: int | None = None,
     n_points: int = 5000,
-    cpd_points: int = 300,
+    cpd_points: int = CPD_POINTS,
     alpha: float = 0.01,
     beta: float = 0.3,
     degenerate_tol: float = 1e-6,

@@ -19,7 +19,8 @@ class FitOptions:
     term; ``trim``: fraction of worst matches dropped; ``robust_scale``: Cauchy loss scale;
     ``point_weight``: weight of the point-to-point residual next to the point-to-plane one (keeps
     sliding along flat surfaces in check); ``scale_std``: prior std of log-scale
-    (``fit_scale=False`` fixes s = 1).
+    (``fit_scale=False`` fixes s = 1); ``axis_scale``: a scale per model axis (x, y, z), each
+    with that prior, instead of one (interaction warping's fit scales each axis).
     With the positions of the cameras that made the cloud (``fit_shape``'s ``viewpoints``), model
     points that a camera would see (facing it and first along their ray) must also lie near
     observed points, with total weight ``visible_weight`` and the worst ``visible_trim`` dropped:
@@ -49,6 +50,7 @@ class FitOptions:
     prior_weight: float = 0.01
     fit_scale: bool = True
     scale_std: float = 0.05
+    axis_scale: bool = False
     max_points: int = 500
     min_points: int = 10
     visible_weight: float = 1.0

@@ -47,11 +47,13 @@ class Problem:
             self.spacing = float(np.median(cKDTree(subset).query(subset, k=2)[0][:, 1]))
 
 
-def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s: float,
+def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s: np.ndarray,
             max_iterations: int):
-    """Damped Gauss-Newton over (latent, rotation, translation, log-scale) from one state.
+    """Damped Gauss-Newton over (latent, rotation, translation, log-scale) from one state;
+    ``log_s`` (1,), or (3,) per model axis (``FitOptions.axis_scale``).
 
-    Returns (cost, latent, R, t, scale, chamfer_m, iterations) of the best state visited.
+    Returns (cost, latent, R, t, scale, chamfer_m, iterations) of the best state visited; the
+    scale a float, or (3,) per axis.
     """
     model, x, groups, mode, opt = (problem.model, problem.x, problem.groups, problem.mode,
                                    problem.opt)
@@ -60,6 +62,7 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
     prior_diag = opt.prior_weight / model.variances
     best, previous = None, np.inf
     n_rot = 1 if mode == "upright" else 3
+    k = len(log_s)
     for it in range(max_iterations + 1):
         s = np.exp(log_s)
         y = base + np.tensordot(v, comps, axes=1)
@@ -72,10 +75,11 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
                                                problem.x_tree, problem.views, problem.spacing,
                                                obs, mod, w, opt, idx)
         r = q[mod] + t - x[obs]  # (m, 3)
-        # the warp's effect on normals is ignored: canonical normals, rotated
-        normal = model.normals[mod] @ R.T  # (m, 3)
+        # the warp's effect on normals is ignored: canonical normals, rotated (and, scaled
+        # per axis, sheared as a surface's normals are)
+        normal = model.normals[mod] @ R.T if k == 1 else _unit(model.normals[mod] / s @ R.T)
         r_plane = np.einsum("mi,mi->m", normal, r)
-        prior = prior_diag @ v**2 + opt.prior_weight * (log_s / opt.scale_std) ** 2
+        prior = prior_diag @ v**2 + opt.prior_weight * float(np.sum((log_s / opt.scale_std)**2))
         if problem.upright_start is not None:
             roll = float(Rotation.from_matrix(R @ problem.upright_start.T).as_rotvec()
                          @ problem.roll_axis)
@@ -87,11 +91,12 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
         data = w @ (c2 * np.log1p(e / c2)) / opt.noise**2
         cost = float(data + prior)
         if best is None or cost < best[0]:
-            best = (cost, v.copy(), R.copy(), t.copy(), float(s), chamfer_m, it)
+            best = (cost, v.copy(), R.copy(), t.copy(), float(s[0]) if k == 1 else s.copy(),
+                    chamfer_m, it)
         if it == max_iterations or previous - cost < opt.tolerance * cost:
             break
         previous = cost
-        J = jacobian(q[mod], comps[:, mod], R, s, mode, opt.fit_scale)  # (m, 3, p)
+        J = jacobian(q[mod], comps[:, mod], R, s, mode, opt.fit_scale, y[mod])  # (m, 3, p)
         J_plane = np.einsum("mi,mip->mp", normal, J)  # (m, p), normal held fixed
         wn = w / (1.0 + e / c2) / opt.noise**2  # IRLS weights of the Cauchy loss
         H = (J_plane * wn[:, None]).T @ J_plane
@@ -107,8 +112,8 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
             g[d:d + 3] += opt.roll_weight * roll * problem.roll_axis
         g[:d] += prior_diag * v
         if opt.fit_scale:
-            H[-1, -1] += opt.prior_weight / opt.scale_std**2
-            g[-1] += opt.prior_weight * log_s / opt.scale_std**2
+            H[-k:, -k:] += np.eye(k) * opt.prior_weight / opt.scale_std**2
+            g[-k:] += opt.prior_weight * log_s / opt.scale_std**2
         H += 1e-3 * np.diag(np.diag(H)) + 1e-12 * np.eye(len(H))  # Levenberg damping
         delta = -np.linalg.solve(H, g)
         v = v + delta[:d]
@@ -117,22 +122,26 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
         R = Rotation.from_rotvec(rotvec).as_matrix() @ R
         t = t + delta[d + n_rot:d + n_rot + 3]
         if opt.fit_scale:
-            log_s += delta[-1]
+            log_s = log_s + delta[-k:]
     return best
 
 
-def jacobian(qm: np.ndarray, comps: np.ndarray, R: np.ndarray, s: float, mode: Mode,
-              fit_scale: bool) -> np.ndarray:
+def jacobian(qm: np.ndarray, comps: np.ndarray, R: np.ndarray, s: np.ndarray, mode: Mode,
+              fit_scale: bool, ym: np.ndarray) -> np.ndarray:
     """(m, 3, p) derivative of world points ``qm + t`` (m, 3; ``comps`` (d, m, 3) their latent
-    directions) by latent, rotation (left increment), translation and log-scale."""
-    j_lat = s * np.einsum("ij,dmj->mid", R, comps)
+    directions, ``ym`` (m, 3) the points before scale and pose) by latent, rotation (left
+    increment), translation and log-scale (``s`` (1,), or (3,) per model axis)."""
+    if len(s) == 1:
+        j_lat = s * np.einsum("ij,dmj->mid", R, comps)
+    else:
+        j_lat = np.einsum("ij,dmj->mid", R * s, comps)
     if mode == "upright":
         j_rot = np.stack([-qm[:, 1], qm[:, 0], np.zeros(len(qm))], 1)[:, :, None]
     else:
         j_rot = -skew(qm)
     blocks = [j_lat, j_rot, np.broadcast_to(np.eye(3), (len(qm), 3, 3))]
-    if fit_scale:
-        blocks.append(qm[:, :, None])
+    if fit_scale:  # d/d(log s): the scaled, turned point (per axis: its part along that axis)
+        blocks.append(qm[:, :, None] if len(s) == 1 else np.einsum("ik,mk->mik", R, s * ym))
     return np.concatenate(blocks, axis=2)
 
 
@@ -176,6 +185,10 @@ def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray,
     first = np.ones(len(order), dtype=bool)
     first[1:] = key[order][1:] != key[order][:-1]
     return facing[order[first]]
+
+
+def _unit(vectors: np.ndarray) -> np.ndarray:
+    return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
 
 
 def skew(p: np.ndarray) -> np.ndarray:
