@@ -16,8 +16,10 @@ points alone left a mug turned 12 degrees on its own objects). Measured on ident
 trials of mug on rack (100 each, 10 demonstrations, seeds 1000 and 1001): 94 and 92 successes
 with this fit, against 87 and 89 with the surfaces alone (the paper's fit) and 95 and 92 with
 the points alone; bowl on mug 96 either way. The price: on the demonstration's own objects the
-rotation is worse (`benchmarks/results/transfer.md`). The weighted mean distance left between
-the relations' points measures their disagreement (and the fits') and gives the transfer's
+rotation is worse (`benchmarks/results/transfer.md`). A method may weigh the surfaces otherwise
+(``Method.surface_weight``); at 0, interaction warping's final pose, the fit is the Kabsch
+alignment of the relations' points alone. The weighted mean distance left between the
+relations' points measures their disagreement (and the fits') and gives the transfer's
 confidence.
 
 :func:`settle` then plays the final, guarded approach of a skill whose demonstration ends with
