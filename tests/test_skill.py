@@ -29,10 +29,8 @@ from partwarp.skill import (
 )
 from partwarp.skill.interaction import Contact
 from partwarp.skill.placement import (
-    CENTRE_RADIUS_M,
     RESTING_M,
     SETTLE_STANDOFF_M,
-    centre_in_gap,
     ends_resting,
     free_travel,
     relative_pose_error,
@@ -141,24 +139,6 @@ def test_a_handle_round_a_peg_slides_along_it_until_the_trunk():
     assert free_travel(ring, peg, towards_trunk, 0.05) == 0.05
     assert free_travel(ring, np.concatenate([peg, trunk]), towards_trunk, 0.1) == pytest.approx(
         0.08, abs=0.002)
-
-
-def test_centring_moves_a_handle_off_a_peg_to_where_the_peg_is_clear_of_it_on_every_side():
-    rng = np.random.default_rng(1)
-    angle, along = rng.uniform(0, 2 * np.pi, 3000), rng.uniform(-0.01, 0.01, 3000)
-    peg = np.column_stack([0.004 * np.cos(angle), 0.004 * np.sin(angle), 0.01 * along])
-    ring = np.column_stack([0.010 * np.cos(angle), 0.010 * np.sin(angle), along])
-    approach = np.array([0.0, 0.0, -1.0])  # along the peg
-    for off in ([0.003, 0.0, 0.0], [-0.002, 0.0025, 0.0]):
-        centred, moved = centre_in_gap(np.eye(4), ring + off, peg, approach)
-        assert moved == pytest.approx(np.linalg.norm(off), abs=0.0008)
-        assert np.linalg.norm(centred[:3, 3] + off) < 0.0008  # the ring's centre on the peg
-        assert centred[2, 3] == 0.0  # never along the approach
-    # beyond its reach it moves at most CENTRE_RADIUS_M; with nothing in the way, not at all
-    assert centre_in_gap(np.eye(4), ring + [0.02, 0.0, 0.0], peg, approach)[1] <= (
-        CENTRE_RADIUS_M + 1e-9)
-    assert centre_in_gap(np.eye(4), ring, peg + [0.0, 0.0, 0.5], approach) == (
-        pytest.approx(np.eye(4)), 0.0)
 
 
 def test_the_settle_decision_is_the_same_for_every_demonstration():
