@@ -20,7 +20,13 @@ BROWSER = next(filter(None, map(shutil.which, ("chromium", "chromium-browser",
                                                "google-chrome"))), None)
 NO_BROWSER = "no chromium, chromium-browser or google-chrome on PATH for the browser test"
 
-_PROBE = """<script>window.addEventListener("load", function () {
+_PROBE = """<script>var probeErrors = [], logError = console.error;
+console.error = function () { probeErrors.push(Array.from(arguments).join(" ").slice(0, 200));
+  logError.apply(console, arguments); };
+window.addEventListener("error", function (e) { probeErrors.push(String(e.message)); });
+window.addEventListener("unhandledrejection", function (e) {
+  probeErrors.push("unhandled: " + String(e.reason)); });
+window.addEventListener("load", function () {
   var waited = 0;
   function report() {
     var plots = Array.from(document.querySelectorAll(".plot"));
@@ -28,7 +34,7 @@ _PROBE = """<script>window.addEventListener("load", function () {
     if (drawn < Math.min(plots.length, 12) && (waited += 500) < 30000) {  // still drawing
       setTimeout(report, 500); return; }
     var d = document.documentElement, out = {scrollWidth: d.scrollWidth,
-      clientWidth: d.clientWidth, waited_ms: waited, plots: []};
+      clientWidth: d.clientWidth, waited_ms: waited, errors: probeErrors, plots: []};
     plots.forEach(function (p) {
       var r = p.getBoundingClientRect();
       out.plots.push({x: r.left + scrollX, y: r.top + scrollY, w: r.width, h: r.height,

@@ -161,7 +161,8 @@ def test_the_report_renders_every_view_in_a_headless_browser_without_cutting_any
     plots = layout["plots"]
     assert len(plots) == 12 and max(box["y"] + box["h"] for box in plots) <= len(rgb)
     for box in plots:
-        assert box["drawn"], f"a view at {box} was not drawn ({layout['waited_ms']} ms)"
+        assert box["drawn"], f"a view at {box} was not drawn ({layout['waited_ms']} ms; " \
+            f"page errors: {layout['errors']})"
         assert box["x"] >= 0 and box["x"] + box["w"] <= width + 0.5, f"{box} is cut off"
         assert box["w"] > width / 5
         assert coloured_fraction(rgb, box) > 0.01, f"the view at {box} is blank"

@@ -36,7 +36,7 @@ flex-direction:column}
 dl{font-size:14px}dt{font-weight:600;margin-top:.4em}dd{margin-left:1.5em}"""
 
 _LOADER = """(function () {
-  const MAX_LIVE = %d, CONFIG = %s, live = new Set();
+  const MAX_LIVE = %d, CONFIG = %s, MARGIN = 200, live = new Set();
   function far(el) {
     const r = el.getBoundingClientRect();
     return r.bottom < 0 ? -r.bottom : Math.max(0, r.top - window.innerHeight);
@@ -70,8 +70,14 @@ _LOADER = """(function () {
   }
   const seen = new IntersectionObserver(function (entries) {
     entries.forEach(function (e) { if (e.isIntersecting) draw(e.target); });
-  }, {rootMargin: "200px"});
-  document.querySelectorAll(".plot").forEach(function (el) { seen.observe(el); });
+  }, {rootMargin: MARGIN + "px"});
+  const plots = document.querySelectorAll(".plot");
+  plots.forEach(function (el) { seen.observe(el); });
+  // the observer reports only with a rendered frame, which a busy machine (or a headless
+  // browser's virtual clock) can hold back: the views in sight at load are drawn at once
+  window.addEventListener("load", function () {
+    plots.forEach(function (el) { if (far(el) <= MARGIN) draw(el); });
+  });
 })();"""
 
 
