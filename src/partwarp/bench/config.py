@@ -63,7 +63,7 @@ class BenchConfig:
         check_mode(self.pose_mode)
         task = get_task(self.task)
         for dist in (self.test_dist, self.train_dist):  # before any training, not after it
-            for category in (task.child, task.parent):
+            for category in {task.child, task.teacher, task.parent}:
                 get_family(category).check_dist(dist)
         if len(self.resolution) != 2 or min(self.resolution) < 1:
             raise ValueError(f"camera resolution must be two positive pixel counts, got "
@@ -96,7 +96,9 @@ class TrialResult:
     (``transfer_s`` is the method's whole transfer); ``child`` / ``parent``: the test objects'
     parameters (an imported object's: its source file or folder); ``demo``:
     the demonstration whose skill placed it; ``offset_m``: how far the placement is from the
-    task's ideal (:attr:`partwarp.tasks.Task.offset`; None without task frames)."""
+    task's ideal (:attr:`partwarp.tasks.Task.offset`; None without task frames); ``poured`` /
+    ``spilled``: a pour's shares of the liquid that left the vessel and of it that missed the
+    mug (:mod:`partwarp.bench.pour`; None for other checks)."""
 
     trial: int
     method: str
@@ -113,6 +115,8 @@ class TrialResult:
     settled_m: float | None = None
     demo: int = 0
     offset_m: float | None = None
+    poured: float | None = None
+    spilled: float | None = None
 
     @property
     def paper_success(self) -> bool:

@@ -27,10 +27,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
+from partwarp.bench.checks import check
 from partwarp.bench.config import BenchConfig, stream_key
 from partwarp.bench.observe import observe_scene
 from partwarp.bench.oracle import expert_demonstration
-from partwarp.bench.success import check_placement
 from partwarp.category import CategoryModel, train_category
 from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
@@ -97,7 +97,7 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
         raise ValueError(f"workers must be at least 1, got {workers}")
     learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options)
     task = get_task(config.task)  # a lesson's steps: its category models, demonstration, skills
-    models = len({task.child, task.parent}) * len(model_recipes(config))
+    models = len({task.teacher, task.parent}) * len(model_recipes(config))
     steps = models + 1 + len(config.methods)
     bar = tqdm(total=config.demos * steps, desc=f"{config.task}: learning from demonstrations",
                unit="step", disable=not progress, file=sys.stderr)
@@ -150,7 +150,7 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
         recipes = model_recipes(config)
         objects = {n: {c: list(given[c][:n]) if c in given
                        else get_family(c).sample_many(config.train_dist, n, seed)
-                       for c in (task.child, task.parent)} for n, _ in recipes}
+                       for c in (task.teacher, task.parent)} for n, _ in recipes}
         models: dict[Recipe, dict[str, CategoryModel]] = {}
         for recipe in recipes:  # the run's own first, from the lesson's stream
             n, dense = recipe
@@ -164,7 +164,7 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
         child, parent = _demo_objects(task, objects[config.n_train], config, rng)
         scene = sample_scene(child, parent, rng)
         demo = expert_demonstration(world, task, scene, *observe_scene(world, scene, config, rng))
-        outcome = check_placement(world, task, scene, demo.transform)
+        outcome = check(world, task, scene, demo.transform)
         if not outcome.success:
             raise RuntimeError(f"demonstration {index}: the expert's placement fails the success "
                                f"check ({outcome.failure}); pick other training objects")
@@ -172,7 +172,7 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
         skills = {}
         for m in config.methods:
             trained = models[model_recipe(config, m)]
-            skills[m] = learn_skill(demo, trained[task.child], trained[task.parent], method=m,
+            skills[m] = learn_skill(demo, trained[task.teacher], trained[task.parent], method=m,
                                     rng=np.random.default_rng([*seed, stream_key(m)]),
                                     mode=config.pose_mode)
             step()
@@ -182,8 +182,8 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
 def _demo_objects(task: Task, objects: Mapping[str, Sequence[PartObject]], config: BenchConfig,
                   rng: np.random.Generator) -> tuple[PartObject, PartObject]:
     """The first training pair, or built-in ``train_dist`` objects if it lacks task frames."""
-    child, parent = objects[task.child][0], objects[task.parent][0]
+    child, parent = objects[task.teacher][0], objects[task.parent][0]
     if task.has_frames(child, parent):
         return child, parent
-    return (get_family(task.child).sample(config.train_dist, rng),
+    return (get_family(task.teacher).sample(config.train_dist, rng),
             get_family(task.parent).sample(config.train_dist, rng))

@@ -28,7 +28,6 @@ import numpy as np
 
 from partwarp.geometry import make_pose
 from partwarp.objects.base import PartObject
-from partwarp.sim import load_pybullet
 from partwarp.sim.bodies import SimBody
 from partwarp.sim.world import World
 from partwarp.tasks import Scene, Task
@@ -51,7 +50,10 @@ class Outcome:
     pose (world point on the child, depth in m; the deepest is ``penetration_m``);
     ``rest_pose`` (4, 4), the child's object -> world pose where stage 2 left it (after the hold,
     or after the one step when the force ended the check), and ``parent_rest_pose`` the
-    parent's (None when the task holds the parent fixed)."""
+    parent's (None when the task holds the parent fixed). A pour
+    (:func:`partwarp.bench.pour.check_pour`) also gives ``poured`` and ``spilled`` (shares of
+    the liquid's drops that left the vessel, and of those that missed the mug) and ``drops``
+    (k, 3), where the drops that left came to rest."""
 
     success: bool
     failure: str | None
@@ -61,6 +63,9 @@ class Outcome:
     penetrations: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     rest_pose: np.ndarray | None = None
     parent_rest_pose: np.ndarray | None = None
+    poured: float | None = None
+    spilled: float | None = None
+    drops: np.ndarray | None = None
 
 
 def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarray) -> Outcome:
@@ -102,8 +107,7 @@ def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarra
 
 def _released(world: World, obj: PartObject, pose: np.ndarray, body: int) -> SimBody:
     """Swap the static parent used for the clipping check for a free one at the same pose."""
-    pb = load_pybullet()
-    pb.removeBody(body, physicsClientId=world.client)
+    world.remove(body)
     return world.spawn(obj, pose)
 
 

@@ -21,11 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
+from partwarp.bench.checks import check
 from partwarp.bench.config import ORACLE, UNAVAILABLE, TrialResult, stream_key
 from partwarp.bench.lessons import Bench
 from partwarp.bench.observe import observe_scene
 from partwarp.bench.oracle import oracle_placement
-from partwarp.bench.success import Outcome, check_placement
+from partwarp.bench.success import Outcome
 from partwarp.objects import get_family
 from partwarp.objects.base import PartObject
 from partwarp.observation import Observation
@@ -124,11 +125,12 @@ def run_trial_details(bench: Bench, index: int, world: World,
                 placement = oracle_placement(world, task, scene)
             else:
                 moved = transfer(lesson.skills[row], child_seen, parent_seen,
-                                 rng=np.random.default_rng([config.seed, index, stream_key(row)]))
+                                 rng=np.random.default_rng([config.seed, index, stream_key(row)]),
+                                 part_map=task.part_map)
                 placement = moved.placement
             timings["transfer_s"] = time.perf_counter() - start
             start = time.perf_counter()
-            outcome = check_placement(world, task, scene, placement)
+            outcome = check(world, task, scene, placement)
             timings["check_s"] = time.perf_counter() - start
         except Exception as exc:  # a failed transfer is a failed trial, recorded, not a crash
             result = TrialResult(trial=index, method=row, success=False,
@@ -144,6 +146,7 @@ def run_trial_details(bench: Bench, index: int, world: World,
                 confidence=None if moved is None else moved.confidence,
                 paper_failure=outcome.paper_failure,
                 settled_m=None if moved is None else moved.settled_m, demo=lesson.index,
+                poured=outcome.poured, spilled=outcome.spilled,
                 offset_m=task.offset(child, placement @ scene.child_pose, parent,
                                      scene.parent_pose) if not missing else None)
         details[row] = RowDetails(result, placement, moved, outcome)

@@ -144,11 +144,11 @@ def _check_categories(args: argparse.Namespace) -> None:
     from partwarp.tasks import get_task
 
     task = get_task(args.task)
-    for flag, specs in (("--train-objects", args.train_objects),
-                        ("--test-objects", args.test_objects)):
+    for flag, specs, child in (("--train-objects", args.train_objects, task.teacher),
+                               ("--test-objects", args.test_objects, task.child)):
         for category, _ in map(_split, specs):
-            if category not in (task.child, task.parent):
-                raise ValueError(f"{flag} {category}=...: {args.task} takes {task.child} and "
+            if category not in (child, task.parent):
+                raise ValueError(f"{flag} {category}=...: {args.task} takes {child} and "
                                  f"{task.parent} objects, not {category!r}")
 
 

@@ -55,6 +55,10 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                       help="the parent's segmented cloud, as --child")
     move.add_argument("--models", type=Path, help="category models folder (default: the one "
                       "the skill was learned with)")
+    move.add_argument("--part-map", metavar="LEARNED=SEEN,...",
+                      help="the child is of another category than the skill's: its parts as "
+                      "the skill's, e.g. body=body,spout=spout,handle=handle for a watering can "
+                      "and a teapot skill (learned parts left out take no part)")
     _add_camera_option(move, "the clouds")
     add_seed_option(move, "the fits")
     move.add_argument("--out", type=Path, required=True, help="placement JSON")
@@ -87,7 +91,7 @@ def _demo(args: argparse.Namespace) -> int:
     check_output(args.out, args.force)
     task = get_task(args.task)
     rng = np.random.default_rng(args.seed)
-    scene = sample_scene(get_family(task.child).sample("train", rng),
+    scene = sample_scene(get_family(task.teacher).sample("train", rng),
                          get_family(task.parent).sample("train", rng), rng)
     demo = task.demonstrate(scene.child, scene.parent, scene.child_pose, scene.parent_pose, rng)
     if args.seen:
@@ -174,10 +178,11 @@ def _read_clouds(items: list[str], side: str) -> dict[str, np.ndarray]:
 def _transfer(args: argparse.Namespace) -> int:
     from partwarp.fileformat import read_npz
     from partwarp.observation import Observation
-    from partwarp.skill import Skill, transfer
+    from partwarp.skill import PartMap, Skill, transfer
     from partwarp.skill.learned import FORMAT_NAME, FORMAT_VERSION, SkillFileError
 
     check_output(args.out, args.force)
+    part_map = None if args.part_map is None else PartMap.parse(args.part_map)
     views = np.array([_camera(text) for text in args.camera]).reshape(-1, 3)
     meta, _ = read_npz(args.skill, FORMAT_NAME, FORMAT_VERSION, error=SkillFileError)
     folder = args.models or Path(meta.get("info", {}).get("models", ""))
@@ -186,7 +191,8 @@ def _transfer(args: argparse.Namespace) -> int:
     skill = Skill.load(args.skill, _load_model(folder, meta["child_category"]),
                        _load_model(folder, meta["parent_category"]))
     result = transfer(skill, Observation(_read_clouds(args.child, "child"), views),
-                      Observation(_read_clouds(args.parent, "parent"), views), rng=args.seed)
+                      Observation(_read_clouds(args.parent, "parent"), views), rng=args.seed,
+                      part_map=part_map)
     record = {"skill": str(args.skill), "placement": result.placement.tolist(),
               "pre_placement": result.pre_placement.tolist(),
               "relations": [list(p) for p in result.relations],

@@ -21,6 +21,7 @@ TABLE_EXTENT = ((0.1, 0.9), (-0.6, 0.6))  # x and y ranges of the table top (m)
 TABLE_THICKNESS = 0.05
 TIME_STEP = 1.0 / 240.0  # PyBullet's default; success checks count steps of this length
 GRAVITY = -9.81
+PARTICLE_GROUP = 16  # a collision group bit of its own (Bullet uses 1 and 2 for bodies)
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,29 @@ class World:
     def spawn(self, obj: PartObject, pose: np.ndarray, fixed: bool = False) -> SimBody:
         """Add ``obj`` at ``pose`` (4, 4; object -> world); ``fixed`` makes it static."""
         return spawn_object(self.client, obj, pose, fixed)
+
+    def spawn_sphere(self, radius: float, position: np.ndarray, velocity: np.ndarray,
+                     mass: float) -> int:
+        """A free sphere (e.g. a drop of liquid) that collides with every object but no other
+        sphere spawned so (PARTICLE_GROUP): drops pass each other, and cost no contacts."""
+        pb, c = self._pb, self.client
+        shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=radius, physicsClientId=c)
+        body = pb.createMultiBody(mass, shape, basePosition=list(position), physicsClientId=c)
+        pb.setCollisionFilterGroupMask(body, -1, PARTICLE_GROUP, ~PARTICLE_GROUP,
+                                       physicsClientId=c)
+        pb.changeDynamics(body, -1, restitution=0.0, lateralFriction=1.0, rollingFriction=0.01,
+                          ccdSweptSphereRadius=radius, physicsClientId=c)
+        pb.resetBaseVelocity(body, list(velocity), physicsClientId=c)
+        return body
+
+    def remove(self, body: int) -> None:
+        """Take ``body`` out of the world."""
+        self._pb.removeBody(body, physicsClientId=self.client)
+
+    def position(self, body: int) -> np.ndarray:
+        """(3,) where ``body``'s base (its centre of mass) is, world frame."""
+        return np.asarray(self._pb.getBasePositionAndOrientation(
+            body, physicsClientId=self.client)[0])
 
     def step(self, n: int) -> None:
         for _ in range(n):

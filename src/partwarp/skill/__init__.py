@@ -5,9 +5,10 @@ from partwarp.skill.interaction import DELTA_M, K_ANCHORS, MAX_POINTS, Interacti
 from partwarp.skill.learn import learn_skill
 from partwarp.skill.learned import Skill, SkillFileError
 from partwarp.skill.method import METHODS, Method
+from partwarp.skill.part_map import PartMap
 from partwarp.skill.placement import CONFIDENCE_SCALE_M
 from partwarp.skill.transfer import Transfer, transfer
 
 __all__ = ["CONFIDENCE_SCALE_M", "DELTA_M", "K_ANCHORS", "MAX_POINTS", "METHODS",
            "Demonstration", "DemonstrationFileError", "InteractionPoints", "Method",
-           "Skill", "SkillFileError", "Transfer", "learn_skill", "load_rndf", "transfer"]
+           "PartMap", "Skill", "SkillFileError", "Transfer", "learn_skill", "load_rndf", "transfer"]

@@ -19,6 +19,7 @@ from partwarp.skill.interaction import (
 )
 from partwarp.skill.learned import Skill
 from partwarp.skill.method import Method, unit_clouds, unit_models
+from partwarp.skill.part_map import PartMap
 from partwarp.skill.placement import (
     Placement,
     backed_off,
@@ -110,14 +111,17 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
 
 def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
              parent: Observation | Mapping[str, np.ndarray], *, rng: RandomLike = 0,
-             options: FitOptions | None = None) -> Transfer:
+             options: FitOptions | None = None, part_map: PartMap | None = None) -> Transfer:
     """Place a new child A' relative to a new parent B', each given by its observation (or
     just its segmented start clouds, world frame); ``options`` replace the method's fit
-    settings (``skill.method.fit``)."""
+    settings (``skill.method.fit``); ``part_map``: the child is of another category than the
+    skill's, its parts given as the skill's (:mod:`partwarp.skill.part_map`)."""
     start = time.perf_counter()
     rng = as_generator(rng)
     method = skill.method
     child, parent = as_observation(child), as_observation(parent)
+    if part_map is not None:
+        child = part_map.apply(child, skill.child_model.part_names, category="child")
     child_fit = fit_units(skill.child_model, child, method, skill.mode, rng, options)
     parent_fit = fit_units(skill.parent_model, parent, method, skill.parent_mode, rng, options)
     fitted = time.perf_counter()

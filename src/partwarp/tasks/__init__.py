@@ -1,9 +1,11 @@
-"""The placement tasks, one module each, and the random scenes they are tried on."""
+"""The placement tasks, one module each (the two pouring tasks share one), and the random
+scenes they are tried on."""
 
-from partwarp.tasks import bowl_on_mug, mug_on_rack
+from partwarp.tasks import bowl_on_mug, mug_on_rack, pouring
 from partwarp.tasks.base import Scene, Task, sample_scene
 
-TASKS: dict[str, Task] = {t.name: t for t in (mug_on_rack.TASK, bowl_on_mug.TASK)}
+TASKS: dict[str, Task] = {t.name: t for t in (mug_on_rack.TASK, bowl_on_mug.TASK,
+                                              pouring.TEAPOT_TASK, pouring.WATERING_CAN_TASK)}
 
 
 def get_task(name: str) -> Task:

@@ -21,6 +21,7 @@ from partwarp.geometry import invert_pose, make_pose, transform_points, yaw_matr
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import TABLE_Z  # a constant: importing it needs no pybullet
 from partwarp.skill.demonstration import Demonstration
+from partwarp.skill.part_map import PartMap
 
 X_RANGE = (0.4, 0.5)
 PARENT_Y_RANGE = (0.075, 0.2)
@@ -43,7 +44,12 @@ class Task:
     ``parent_fixed``: the parent is static during the hold check; ``solvable(child, parent)``:
     whether the pair can be done at all (built-in test pairs that cannot are redrawn);
     ``offset(child, child_pose, parent, parent_pose)``: how far (m) a placement is from the
-    task's ideal, finer than success.
+    task's ideal, finer than success; ``check``: how success is judged in the simulator
+    (``"hold"``: the child must rest on the parent, :mod:`partwarp.bench.success`; ``"pour"``:
+    liquid poured from the placed child must land in the parent, :mod:`partwarp.bench.pour`);
+    ``learn_child``: the category whose demonstrations teach the skill, when it is not the
+    child's (cross-category transfer), with ``part_map``: that category's part -> the child's
+    part (parts without a counterpart take no part in the transfer).
     """
 
     name: str
@@ -55,6 +61,14 @@ class Task:
     parent_fixed: bool
     solvable: Callable[[PartObject, PartObject], bool]
     offset: Callable[[PartObject, np.ndarray, PartObject, np.ndarray], float]
+    check: str = "hold"
+    learn_child: str | None = None
+    part_map: PartMap | None = None
+
+    @property
+    def teacher(self) -> str:
+        """The category the skill is demonstrated and learned on."""
+        return self.learn_child or self.child
 
     def has_frames(self, child: PartObject, parent: PartObject) -> bool:
         """Whether the expert can place ``child`` on ``parent`` (both carry the task frames and

@@ -24,6 +24,7 @@ LABELS = {"psw": "PSW", "iw": "IW", ORACLE: "expert (oracle)"}
 OBSERVED_GREY = "#9a9a9a"
 PARENT_SIDE, CHILD_SIDE = "#000000", "#f5c400"  # interaction points (not in PALETTE)
 PENETRATION_RED = "#ff0000"
+LIQUID_BLUE = "#1f5fff"
 
 
 @dataclass
@@ -179,13 +180,20 @@ def _placement_panels(bench: Bench, trial: TrialDetails, name: str, row: RowDeta
     moved = float(np.linalg.norm(outcome.rest_pose[:3, 3]
                                  - (row.placement @ scene.child_pose)[:3, 3]))
     # the physics' verdict: paper_failure is the hold and upside-down stages' (or the force's)
-    physics = (f"pushed out ({outcome.normal_force_n:.0f} N), the check stopped after one step"
-               if outcome.paper_failure == "contact_force" else
-               f"{outcome.paper_failure or 'stays on'}, moved {moved * 1e3:.0f} mm")
+    if outcome.poured is not None:
+        physics = (f"{outcome.failure or 'pours into the mug'}, {outcome.poured:.0%} poured, "
+                   f"{outcome.spilled:.0%} of it spilled")
+    elif outcome.paper_failure == "contact_force":
+        physics = f"pushed out ({outcome.normal_force_n:.0f} N), the check stopped after one step"
+    else:
+        physics = f"{outcome.paper_failure or 'stays on'}, moved {moved * 1e3:.0f} mm"
     rest = Panel(f"{label}, after physics: {physics}")
     rest.add_object(parent if outcome.parent_rest_pose is None else
                     scene.parent.transformed(outcome.parent_rest_pose), colors, "parent at rest")
     rest.add_object(scene.child.transformed(outcome.rest_pose), colors, "child at rest")
+    if outcome.drops is not None and len(outcome.drops):
+        rest.layers.append(Layer("the liquid's drops where they came to rest", LIQUID_BLUE,
+                                 outcome.drops, size=4.0))
     return plan, rest
 
 

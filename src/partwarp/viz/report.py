@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from partwarp.bench import Bench, MethodSummary, TrialDetails
+from partwarp.bench.pour import IN_MUG_SHARE
+from partwarp.bench.pour import TURN_DEG as POUR_TURN_DEG
 from partwarp.bench.success import (
     FLIP_RAISE_M,
     HOLD_STEPS,
@@ -57,6 +59,11 @@ GLOSSARY = {
     "stuck_upside_down": "with the parent turned upside down (raised "
                          f"{FLIP_RAISE_M * 100:g} cm, no friction), the child does not come off: "
                          "it is locked into or through the parent (R-NDF's test).",
+    "no_pour / spilled / mug_tipped": "pouring tasks: the vessel, held at the placed pose, is "
+                                      f"turned {POUR_TURN_DEG:g} degrees about its spout's tip; "
+                                      "no liquid left it, or less than "
+                                      f"{IN_MUG_SHARE:.0%} of what left landed in the mug, or "
+                                      "the mug was knocked over. The blue points are the drops.",
     "error": "the method raised an exception; the trial table gives the message.",
     "confidence": "how well the transferred interaction points agree at the final pose: "
                   "exp(-residual / 5 mm), from 0 to 1 (1: they meet exactly).",
