@@ -76,6 +76,8 @@ def test_a_demonstration_seen_by_cameras_keeps_their_positions(workspace, tmp_pa
      "PART=FILE"),
     (["skill", "transfer", "SKILL", "--child", "cup=c.ply", "--parent", "PARENT", "--camera",
       "1,2", "--out", "p.json"], "--camera takes X,Y,Z"),
+    (["skill", "transfer", "SKILL", "--child", "cup=c.ply", "--parent", "PARENT", "--part-map",
+      "cup", "--out", "p.json"], "part map item 'cup' is not learned=observed"),
     (["skill", "learn", "--demo", "demo.npz", "--models", "models", "--camera", "1,2,x",
       "--out", "s.npz"], "--camera takes X,Y,Z"),
 ])

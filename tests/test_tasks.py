@@ -13,7 +13,8 @@ from partwarp.tasks import TASKS, get_task
 
 def test_unknown_task_names_the_choices():
     with pytest.raises(ValueError, match=r"unknown task 'mug-on-table'; choose from "
-                       r"\['bowl-on-mug', 'mug-on-rack'\]"):
+                       r"\['bowl-on-mug', 'mug-on-rack', 'teapot-over-mug', "
+                       r"'watering-can-over-mug'\]"):
         get_task("mug-on-table")
     assert all(get_task(name).name == name for name in TASKS)
 

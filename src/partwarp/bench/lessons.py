@@ -174,7 +174,7 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
             trained = models[model_recipe(config, m)]
             skills[m] = learn_skill(demo, trained[task.teacher], trained[task.parent], method=m,
                                     rng=np.random.default_rng([*seed, stream_key(m)]),
-                                    mode=config.pose_mode)
+                                    mode=config.pose_mode, delta=task.interaction_m)
             step()
     return Lesson(index, seed, demo, scene, skills)
 

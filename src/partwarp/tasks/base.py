@@ -21,6 +21,7 @@ from partwarp.geometry import invert_pose, make_pose, transform_points, yaw_matr
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import TABLE_Z  # a constant: importing it needs no pybullet
 from partwarp.skill.demonstration import Demonstration
+from partwarp.skill.interaction import DELTA_M
 from partwarp.skill.part_map import PartMap
 
 X_RANGE = (0.4, 0.5)
@@ -62,6 +63,7 @@ class Task:
     solvable: Callable[[PartObject, PartObject], bool]
     offset: Callable[[PartObject, np.ndarray, PartObject, np.ndarray], float]
     check: str = "hold"
+    interaction_m: float = DELTA_M
     learn_child: str | None = None
     part_map: PartMap | None = None
 

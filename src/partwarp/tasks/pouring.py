@@ -28,8 +28,11 @@ from partwarp.tasks.liquid import UP, Vessel
 
 TIP_ABOVE_RIM_M = 0.03
 TILT_MARGIN_DEG = 3.0
-CLEAR_M = 0.01
+CLEAR_M = 0.025  # above the skills' RESTING_M: the vessel hovers, it does not rest
 SURFACE_SAMPLES = 3000
+INTERACTION_M = 0.10  # the skills' contact distance: the vessel hovers 2.5+ cm above the mug,
+# and at IW's 3 cm only the spout's few points near the rim relate it to the cup (seed 1000,
+# 4 demonstrations x 5 `wide` trials, PSW: 0.06 m 15/20, 0.10 m 19/20, 0.15 m 16/20)
 PART_MAP = PartMap({"body": "body", "spout": "spout", "handle": "handle"})  # teapot -> can
 
 
@@ -92,6 +95,7 @@ def _pouring_task(name: str, child: str, learn_child: str | None = None,
                   part_map: PartMap | None = None) -> Task:
     return Task(name, child, "mug", pre_pour_pose, up, (("spout_tip",), ("rim", "rim_radius")),
                 parent_fixed=False, solvable=can_pour, offset=tip_to_rim_centre, check="pour",
+                interaction_m=INTERACTION_M,
                 learn_child=learn_child, part_map=part_map)
 
 
