@@ -123,7 +123,7 @@ def no_training(monkeypatch):
 
 @pytest.mark.parametrize("args, message", [
     (["--task", "mug-on-table"], "unknown task 'mug-on-table'; choose from ['bowl-on-mug', "
-                                 "'mug-on-rack']"),
+                                 "'mug-on-rack', 'teapot-over-mug', 'watering-can-over-mug']"),
     (["--n", "0"], "--n must be at least 1, got 0"),
 ])
 def test_bad_arguments_fail_before_training(tmp_path, capsys, no_training, args, message):
