@@ -1,7 +1,11 @@
-"""The benchmark runner: every trial not yet in the results file, in one or more processes,
-results written as they finish. Trials already in the file are skipped, so an interrupted
-run resumes; a file written with another configuration is refused
+"""The benchmark runner: every trial not yet in the results file, on a backend, results written
+as they finish. Trials already in the file are skipped, so an interrupted run resumes, on
+either backend; a file written with another configuration is refused
 (:func:`partwarp.bench.results.read_results`).
+
+A backend only runs trials: :class:`ProcessBackend` in this process or a pool of processes,
+:class:`partwarp.bench.distributed.RayBackend` as Ray tasks. What to run, the results file and
+the progress bar are :func:`run_benchmark`'s, the same for both.
 """
 
 from __future__ import annotations
@@ -9,9 +13,15 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import closing
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
+
+from threadpoolctl import threadpool_limits
 
 from partwarp.bench.config import TrialResult
 from partwarp.bench.lessons import Bench, ignore_interrupts
@@ -19,37 +29,83 @@ from partwarp.bench.results import open_results, read_results
 from partwarp.bench.trial import run_trial
 from partwarp.sim.world import World
 
-# worker state: each process keeps its own bench copy and its own PyBullet client
+Job = tuple[int, tuple[str, ...]]
+"""A trial to run: its index and the rows (methods, oracle) the results file lacks of it."""
+
+WORKER_DIED = ("a worker died before its trial finished ({}); the results file keeps every "
+               "finished trial: run the same command to resume")
+
+# a worker's state: its PyBullet client and its BLAS limit, made at its first trial; the pool's
+# workers also keep the bench they were started with
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(bench: Bench) -> None:
-    from threadpoolctl import threadpool_limits
+class Backend(Protocol):
+    """Where trials run: :meth:`map` yields each job's results as its trial finishes, in any
+    order."""
 
-    _WORKER["limits"] = threadpool_limits(1)  # one core per worker, as many workers as cores
-    _WORKER["bench"], _WORKER["world"] = bench, World()
+    def map(self, bench: Bench, jobs: Sequence[Job]) -> Iterator[list[TrialResult]]: ...
+
+
+def run_job(bench: Bench, job: Job) -> list[TrialResult]:
+    """``job``'s results, in this worker process's world (made at its first trial; one BLAS
+    thread: one core per worker, and the same arithmetic in any process)."""
+    if "world" not in _WORKER:
+        _WORKER["limits"], _WORKER["world"] = threadpool_limits(1), World()
+    return run_trial(bench, job[0], _WORKER["world"], job[1])
+
+
+@dataclass(frozen=True)
+class ProcessBackend:
+    """Trials in this process (``workers`` = 1) or in a pool of ``workers`` processes (fork
+    where available, else spawn), each with its own copy of the bench."""
+
+    workers: int = 1
+
+    def __post_init__(self) -> None:
+        if self.workers < 1:
+            raise ValueError(f"workers must be at least 1, got {self.workers}")
+
+    def map(self, bench: Bench, jobs: Sequence[Job]) -> Iterator[list[TrialResult]]:
+        if self.workers == 1:
+            with threadpool_limits(1), World() as world:
+                for index, rows in jobs:
+                    yield run_trial(bench, index, world, rows)
+            return
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        pool = ProcessPoolExecutor(self.workers, mp.get_context(method),
+                                   initializer=_init_pool_worker, initargs=(bench,))
+        futures = [pool.submit(_pool_job, job) for job in jobs]
+        finished = False
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+            finished = True
+        except BrokenProcessPool as exc:  # a worker killed: its trial is lost, no other
+            raise RuntimeError(WORKER_DIED.format(exc)) from exc
+        finally:  # stopped early: drop the queued trials and leave the running ones
+            pool.shutdown(wait=finished, cancel_futures=True)
 
 
 def _init_pool_worker(bench: Bench) -> None:
     ignore_interrupts()
-    _init_worker(bench)
+    _WORKER["bench"] = bench
 
 
-def _work(job: tuple[int, tuple[str, ...]]) -> list[TrialResult]:
-    index, rows = job
-    return run_trial(_WORKER["bench"], index, _WORKER["world"], rows)
+def _pool_job(job: Job) -> list[TrialResult]:
+    return run_job(_WORKER["bench"], job)
 
 
 def run_benchmark(bench: Bench, out: str | Path | None = None, workers: int = 1,
-                  progress: bool = True) -> list[TrialResult]:
+                  progress: bool = True, backend: Backend | None = None) -> list[TrialResult]:
     """Run every trial of ``bench.config`` (those not yet in ``out``); all results, old and new.
 
-    ``workers`` > 1 runs trials in that many processes (fork where available, else spawn).
+    ``backend``: where the trials run (default ``ProcessBackend(workers)``); each trial's rows
+    are written to ``out`` as it finishes, so a run that stops keeps every finished trial.
     """
     from tqdm import tqdm
 
-    if workers < 1:
-        raise ValueError(f"workers must be at least 1, got {workers}")
+    backend = backend or ProcessBackend(workers)
     done = read_results(out, bench.config) if out is not None and Path(out).exists() else []
     have = {(r.trial, r.method) for r in done}
     jobs = [(i, missing) for i in range(bench.config.trials)
@@ -59,29 +115,15 @@ def run_benchmark(bench: Bench, out: str | Path | None = None, workers: int = 1,
     try:
         with tqdm(total=bench.config.trials, initial=bench.config.trials - len(jobs),
                   desc=f"{bench.config.task} ({', '.join(bench.config.rows)})",
-                  disable=not progress, file=sys.stderr) as bar:
-            for trial in _map(bench, jobs, workers):
+                  disable=not progress, file=sys.stderr) as bar, \
+                closing(backend.map(bench, jobs)) as finished:
+            for trial in finished:
                 results.extend(trial)
-                if sink is not None:
-                    sink.writelines(json.dumps(r.to_dict()) + "\n" for r in trial)
+                if sink is not None:  # one write per trial: a trial is in the file or not
+                    sink.write("".join(json.dumps(r.to_dict()) + "\n" for r in trial))
                     sink.flush()
                 bar.update()
     finally:
         if sink is not None:
             sink.close()
     return sorted(results, key=lambda r: (r.trial, bench.config.rows.index(r.method)))
-
-
-def _map(bench: Bench, jobs: list[tuple[int, tuple[str, ...]]],
-         workers: int) -> Iterator[list[TrialResult]]:
-    if workers <= 1:
-        _init_worker(bench)
-        try:
-            yield from map(_work, jobs)
-        finally:
-            _WORKER.pop("world").close()
-            _WORKER.pop("limits").restore_original_limits()
-        return
-    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    with mp.get_context(method).Pool(workers, _init_pool_worker, (bench,)) as pool:
-        yield from pool.imap_unordered(_work, jobs)
