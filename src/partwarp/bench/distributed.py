@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import socket
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from functools import cache
 from types import ModuleType, TracebackType
 from typing import Any
@@ -71,7 +71,7 @@ class RayBackend:
             import_ray().shutdown()
             self._started = False
 
-    def map(self, bench: Bench, jobs: Sequence[Job]) -> Iterator[list[TrialResult]]:
+    def map(self, bench: Bench, jobs: Sequence[Job]) -> Generator[list[TrialResult]]:
         ray = import_ray()
         if not ray.is_initialized():
             raise RuntimeError("RayBackend.map outside its `with` block: not connected to Ray")

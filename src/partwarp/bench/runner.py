@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import closing
@@ -44,7 +44,7 @@ class Backend(Protocol):
     """Where trials run: :meth:`map` yields each job's results as its trial finishes, in any
     order."""
 
-    def map(self, bench: Bench, jobs: Sequence[Job]) -> Iterator[list[TrialResult]]: ...
+    def map(self, bench: Bench, jobs: Sequence[Job]) -> Generator[list[TrialResult]]: ...
 
 
 def run_job(bench: Bench, job: Job) -> list[TrialResult]:
@@ -66,7 +66,7 @@ class ProcessBackend:
         if self.workers < 1:
             raise ValueError(f"workers must be at least 1, got {self.workers}")
 
-    def map(self, bench: Bench, jobs: Sequence[Job]) -> Iterator[list[TrialResult]]:
+    def map(self, bench: Bench, jobs: Sequence[Job]) -> Generator[list[TrialResult]]:
         if self.workers == 1:
             with threadpool_limits(1), World() as world:
                 for index, rows in jobs:

@@ -10,9 +10,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from partwarp.cli.options import (
+    add_backend_options,
     add_seed_option,
     add_units_options,
+    check_backend,
     check_output,
+    open_backend,
     per_category,
     positive_number,
 )
@@ -20,14 +23,21 @@ from partwarp.conventions import check_writable
 from partwarp.objects.base import PartObject
 
 if TYPE_CHECKING:
-    from partwarp.bench import BenchConfig
+    from partwarp.bench import BenchConfig, TrialResult
+    from partwarp.bench.runner import Backend
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
+    parser = groups.add_parser("bench", help="simulated benchmark: methods on identical trials")
+    add_arguments(parser)
+    parser.set_defaults(func=_bench, kept=_kept)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options (``partwarp sweep`` reads its cells with them too)."""
     from partwarp.sim.cameras import DEFAULT_RESOLUTION
     from partwarp.tasks import TASKS
 
-    parser = groups.add_parser("bench", help="simulated benchmark: methods on identical trials")
     parser.add_argument("--task", choices=sorted(TASKS), required=True, help="the task")
     parser.add_argument("--methods", default="psw,iw", help="comma-separated (default psw,iw)")
     parser.add_argument("--trials", type=int, default=300,
@@ -37,7 +47,7 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     parser.add_argument("--demos", type=int, default=1,
                         help="independent demonstrations, each with its own training objects "
                              "and scene; the trials are split evenly among them (default 1)")
-    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    add_backend_options(parser)
     parser.add_argument("--test-dist", default="wide", help="built-in test distribution "
                         "(default %(default)s)")
     parser.add_argument("--train-dist", default="train", help="built-in training distribution "
@@ -72,15 +82,20 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite an existing --json or "
                         "--report file (an existing --out file is resumed, not overwritten)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines or bars")
-    parser.set_defaults(func=_bench, kept=_kept)
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from partwarp.bench import prepare, run_benchmark, summarize, summary_table
-    from partwarp.cache import ModelCache
-    from partwarp.objects.convex import progress_shown
+    config = config_of(args)
+    check_backend(args)
+    check_files(args, config)
+    with open_backend(args) as backend:
+        run_bench(args, config, backend)
+    return 0
 
-    config = _config(args)
+
+def check_files(args: argparse.Namespace, config: BenchConfig) -> None:
+    """Before any work: the output files can be written, ``--json`` / ``--report`` exist only
+    with ``--force``, an existing ``--out`` file is this run's (and it says so)."""
     if args.out is not None:  # resumed, not refused, when it exists
         check_writable(args.out)
     for path in (args.json, args.report):
@@ -88,6 +103,16 @@ def _bench(args: argparse.Namespace) -> int:
             check_output(path, args.force)
     if args.out is not None and args.out.exists():
         _say(args, _resuming(args.out, config))
+
+
+def run_bench(args: argparse.Namespace, config: BenchConfig, backend: Backend
+              ) -> list[TrialResult]:
+    """The run ``args`` asks for (``config``, checked with :func:`check_files`): load the
+    objects, learn the lessons, run the trials on ``backend``, print and write the summary."""
+    from partwarp.bench import prepare, run_benchmark, summarize, summary_table
+    from partwarp.cache import ModelCache
+    from partwarp.objects.convex import progress_shown
+
     with progress_shown(not args.quiet):
         train, test = (_load_all(specs, *_units(args))
                        for specs in (args.train_objects, args.test_objects))
@@ -96,7 +121,7 @@ def _bench(args: argparse.Namespace) -> int:
     serial = args.workers == 1 or config.demos == 1
     bench = prepare(config, train, test, workers=args.workers, progress=not args.quiet,
                     trainer=ModelCache(progress=serial and not args.quiet).train)
-    results = run_benchmark(bench, args.out, args.workers, progress=not args.quiet)
+    results = run_benchmark(bench, args.out, progress=not args.quiet, backend=backend)
     summaries = summarize(results, config.rows)
     decisions = {lesson.index: lesson.decisions() for lesson in bench.lessons}
     print(summary_table(summaries))
@@ -112,15 +137,13 @@ def _bench(args: argparse.Namespace) -> int:
 
         args.report.parent.mkdir(parents=True, exist_ok=True)
         args.report.write_text(report_markdown(config, results, command_line(), decisions))
-    return 0
+    return results
 
 
-def _config(args: argparse.Namespace) -> BenchConfig:
+def config_of(args: argparse.Namespace) -> BenchConfig:
     """The run's config from the arguments, every one checked (before any file or work)."""
     from partwarp.bench import BenchConfig
 
-    if args.workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {args.workers}")
     if args.demos < 1 or args.demos > args.trials:
         raise ValueError(f"--demos must be between 1 and --trials ({args.trials}), got "
                          f"{args.demos}")

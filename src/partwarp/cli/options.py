@@ -1,20 +1,25 @@
-"""What every sub-command shares: the parser class, the ``--seed`` option and the
-per-category ``--up`` / ``--scale`` options for users' meshes."""
+"""What every sub-command shares: the parser class, the ``--seed`` option, the
+per-category ``--up`` / ``--scale`` options for users' meshes and the options of where
+benchmark trials run (``--workers``, ``--backend``, ``--address``)."""
 
 from __future__ import annotations
 
 import argparse
 import math
 import re
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 from partwarp.conventions import OutputExistsError, check_writable
 
 _UNSIGNED = r"(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _NEGATIVE_FIRST = re.compile(rf"-{_UNSIGNED}(?:,[-+]?{_UNSIGNED})*")  # -0.72,0.36,0.55
 T = TypeVar("T")
+
+if TYPE_CHECKING:
+    from partwarp.bench.runner import Backend
 
 
 class Parser(argparse.ArgumentParser):
@@ -40,6 +45,47 @@ def add_seed_option(parser: argparse.ArgumentParser, draws: str) -> None:
     """``--seed``, saying what it draws."""
     parser.add_argument("--seed", type=int, default=0,
                         help=f"random seed of {draws} (default %(default)s)")
+
+
+def add_backend_options(parser: argparse.ArgumentParser) -> None:
+    """``--workers``, ``--backend`` and ``--address`` (:func:`open_backend` reads them)."""
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes, or with --backend ray the CPUs of the local Ray "
+                        "instance (a cluster's own with --address; default 1)")
+    parser.add_argument("--backend", choices=("process", "ray"), default="process",
+                        help="run the trials in a process pool or as Ray tasks (needs "
+                        "partwarp[ray]; docs/distributed.md; default %(default)s)")
+    parser.add_argument("--address", help="with --backend ray: the cluster's head, HOST:PORT, "
+                        "ray://HOST:PORT or auto (default: start a local Ray instance)")
+
+
+def check_backend(args: argparse.Namespace) -> None:
+    """Before any work: the backend options make sense, and Ray is installed if asked for."""
+    if args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    if args.address is not None and args.backend != "ray":
+        raise ValueError("--address is the Ray cluster's: it needs --backend ray")
+    if args.backend == "ray":
+        from partwarp.bench.distributed import check_reachable, import_ray
+
+        import_ray()
+        if args.address not in (None, "auto"):
+            check_reachable(args.address)
+
+
+@contextmanager
+def open_backend(args: argparse.Namespace) -> Iterator[Backend]:
+    """The backend ``args`` name (checked with :func:`check_backend`), connected: Ray's
+    cluster reachable, or an error."""
+    from partwarp.bench.runner import ProcessBackend
+
+    if args.backend == "process":
+        yield ProcessBackend(args.workers)
+        return
+    from partwarp.bench.distributed import RayBackend
+
+    with RayBackend(args.address, args.workers) as backend:
+        yield backend
 
 
 def add_units_options(parser: argparse.ArgumentParser) -> None:
