@@ -71,12 +71,12 @@ def expand(sweep: Mapping[str, Any]) -> list[tuple[str, dict[str, Any], list[str
     for table, name in ((fixed, "fixed"), (grid, "grid"), (sets, "options")):
         if not isinstance(table, dict):
             raise ValueError(f"{name} must be a table ([{name}]), got {table!r}")
-    if not grid or any(not isinstance(v, list) or not v for v in grid.values()):
+    if bad := [k for k, v in grid.items() if not isinstance(v, list)]:
+        raise ValueError(f"grid.{bad[0]} must be a list of values, got {grid[bad[0]]!r}")
+    if not grid or not all(grid.values()):
         empty = [k for k, v in grid.items() if not v]
         raise ValueError(f"the grid is empty ({'no [grid] values' if not grid else empty}): "
                          "give [grid] a non-empty list of values per option")
-    if bad := [k for k, v in grid.items() if not isinstance(v, list)]:
-        raise ValueError(f"grid.{bad[0]} must be a list of values, got {grid[bad[0]]!r}")
     chosen = grid.get(OPTION_SETS, [])
     if missing := [n for n in chosen if n not in sets]:
         raise ValueError(f"grid.options names {missing}, which no [options.NAME] table defines")
@@ -149,8 +149,10 @@ def _sweep(args: argparse.Namespace) -> int:
                                   "--json", str(args.out / f"{name}.json"), "--force"])
         cell.quiet, cell.workers, cell.backend, cell.address = (
             args.quiet, args.workers, args.backend, args.address)
-        config = bench.config_of(cell)
-        runs.append((cell, config))
+        try:
+            runs.append((cell, bench.config_of(cell)))
+        except ValueError as exc:
+            raise ValueError(f"cell {name}: {exc}") from None
     manifest = {"cells": [{"name": n, "settings": s, "bench": a} for n, s, a in cells]}
     _claim(args.out, manifest, args.force)
     for cell, config in runs:
