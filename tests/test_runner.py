@@ -1,5 +1,5 @@
-"""Runner claims: a pool worker killed in the middle of a run loses no finished trial, and the
-rerun ends with every trial exactly once; `--backend ray` without Ray says how to install it."""
+"""Runner claims: a pool worker killed in the middle of a run (or the run's own process, in the
+middle of a write) loses no finished trial, and the rerun ends with every trial exactly once; `--backend ray` without Ray says how to install it."""
 
 from __future__ import annotations
 
@@ -46,6 +46,9 @@ def test_a_killed_worker_loses_no_finished_trial_and_the_rerun_completes_each_on
         run_benchmark(bench, out, progress=False, backend=KillingBackend(2))
     kept = read_results(out, bench.config)
     assert 1 <= len({r.trial for r in kept}) < bench.config.trials
+    with out.open("a") as sink:  # and a write torn by a killed driver: not read, written over
+        sink.write('{"trial": 5, "method": "ps')
+    assert read_results(out, bench.config) == kept
     rerun = run_benchmark(bench, out, progress=False, backend=ProcessBackend(2))
     lines = [json.loads(line) for line in out.read_text().splitlines()[1:]]
     assert Counter((row["trial"], row["method"]) for row in lines) == Counter(
