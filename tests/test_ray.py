@@ -1,6 +1,7 @@
 """Ray backend claims: Ray tasks give the process pool's rows, row for row, into the same
 results file (a run resumes across backends); a Ray worker killed mid-run costs only a retry of
-its trial; an unreachable cluster is refused before any work. One local Ray instance (2 CPUs)
+its trial; a sweep runs on Ray as on the pool; an unreachable cluster is refused before any
+work. One local Ray instance (2 CPUs)
 serves the module; the tests skip without Ray."""
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from test_sweep import TWO_CELLS, check_two_cell_sweep, sweep, use_small_models
 
 from partwarp.bench import BenchConfig, prepare, read_results, run_benchmark
 from partwarp.bench.distributed import RayBackend
@@ -116,3 +118,10 @@ def test_an_unreachable_cluster_is_refused_before_any_work(capsys, tmp_path, mon
                  "head-node"]) == 2
     assert "a Ray address is HOST:PORT" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_sweep_runs_its_cells_as_ray_tasks(tmp_path, monkeypatch):
+    use_small_models(monkeypatch)
+    assert sweep(tmp_path, TWO_CELLS, "--backend", "ray") == 0
+    check_two_cell_sweep(tmp_path / "out")
+    assert ray.is_initialized()  # the module's session, used and left open

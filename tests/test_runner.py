@@ -1,5 +1,6 @@
 """Runner claims: a pool worker killed in the middle of a run (or the run's own process, in the
-middle of a write) loses no finished trial, and the rerun ends with every trial exactly once; `--backend ray` without Ray says how to install it."""
+middle of a write) loses no finished trial, and the rerun ends with every trial exactly once;
+`--backend ray` without Ray says how to install it."""
 
 from __future__ import annotations
 

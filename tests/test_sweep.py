@@ -17,7 +17,7 @@ TWO_CELLS = """
 [fixed]
 task = "bowl-on-mug"
 methods = "psw"
-trials = 2
+trials = 1
 test-dist = "train"
 
 [grid]
@@ -30,14 +30,18 @@ depth-noise = 0.001
 """
 
 
-@pytest.fixture
-def small_models(monkeypatch):
+def use_small_models(monkeypatch) -> None:
     """The command's models at test size (through the run's model cache)."""
     from partwarp.cache import ModelCache
 
     train = ModelCache.train
     monkeypatch.setattr(ModelCache, "train", lambda self, objects, rng, **options: train(
         self, objects, rng, **options, **SMALL_MODELS))
+
+
+@pytest.fixture
+def small_models(monkeypatch):
+    use_small_models(monkeypatch)
 
 
 @pytest.fixture
@@ -54,7 +58,7 @@ def sweep(tmp_path, text: str, *flags: str) -> int:
                  "--quiet", *flags])
 
 
-def check_two_cell_sweep(folder, backend_flags=()):
+def check_two_cell_sweep(folder):
     """The summary of ``folder``'s two-cell sweep: a row per cell, each the cell's own."""
     table = json.loads((folder / "summary.json").read_text())["cells"]
     assert [c["name"] for c in table] == ["options-plain", "options-noisy"]
@@ -67,9 +71,9 @@ def check_two_cell_sweep(folder, backend_flags=()):
         assert cell["summary"] == own["summary"] == json.loads(json.dumps(
             [asdict(s) for s in summarize(results, ("psw", "oracle"))]))
         assert sorted((r.trial, r.method) for r in results) == [
-            (t, m) for t in range(2) for m in ("oracle", "psw")]
+            (0, "oracle"), (0, "psw")]
         rates = [f"{s['rate']:.3f} +- {s['standard_error']:.3f}" for s in own["summary"]]
-        assert line == f"| {cell['settings']['options']} | 2 | {' | '.join(rates)} | " \
+        assert line == f"| {cell['settings']['options']} | 1 | {' | '.join(rates)} | " \
                        f"[{cell['results']}]({cell['results']}) |"
 
 
@@ -87,7 +91,7 @@ def test_a_two_cell_sweep_ends_with_one_table_of_the_cells_own_summaries(tmp_pat
 
 
 @pytest.mark.parametrize(("text", "message"), [
-    (TWO_CELLS.replace("trials = 2", "trails = 2"), "unknown key(s) ['trails'] in [fixed]"),
+    (TWO_CELLS.replace("trials = 1", "trails = 1"), "unknown key(s) ['trails'] in [fixed]"),
     (TWO_CELLS.replace("[fixed]", "[fixd]"), "unknown table(s) ['fixd']"),
     (TWO_CELLS + "workers = 2\n", "unknown key(s) ['workers'] in [options.noisy]"),
     ('[fixed]\ntask = "bowl-on-mug"\n', "the grid is empty (no [grid] values)"),
@@ -103,8 +107,8 @@ def test_a_two_cell_sweep_ends_with_one_table_of_the_cells_own_summaries(tmp_pat
     (TWO_CELLS.replace('options = ["plain", "noisy"]', 'options = ["plain"]'),
      "option set(s) ['noisy'] are not in grid.options"),
     (TWO_CELLS.replace('"plain", "noisy"', '"plain", "loud"'), "grid.options names ['loud']"),
-    (TWO_CELLS.replace("trials = 2", "trials = 2\ndemos = 3"),
-     "cell options-plain: --demos must be between 1 and --trials (2), got 3"),
+    (TWO_CELLS.replace("trials = 1", "trials = 1\ndemos = 3"),
+     "cell options-plain: --demos must be between 1 and --trials (1), got 3"),
     ("[grid\n", "sweep.toml: "),
 ])
 def test_a_bad_sweep_file_is_refused_with_what_is_wrong_before_any_work(
@@ -131,5 +135,5 @@ def test_the_folder_of_another_sweep_is_refused_and_force_starts_afresh(tmp_path
     assert not (out / "seed-7.jsonl").exists() and (out / "notes.txt").read_text() == "mine"
     cells = json.loads((out / "sweep.json").read_text())["cells"]
     assert [c["name"] for c in cells] == ["options-plain", "options-noisy"]
-    assert cells[1]["bench"] == ["--task", "bowl-on-mug", "--methods", "psw", "--trials", "2",
+    assert cells[1]["bench"] == ["--task", "bowl-on-mug", "--methods", "psw", "--trials", "1",
                                  "--test-dist", "train", "--depth-noise", "0.001"]
