@@ -83,7 +83,9 @@ class RayBackend:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 yield ray.get(done[0])
-        except ray.exceptions.RayError as exc:
+        except ray.exceptions.RayTaskError as exc:  # not a method's error: those are rows
+            raise RuntimeError(f"a trial raised on a Ray worker: {exc.cause!r}") from exc
+        except ray.exceptions.RayError as exc:  # its retries spent
             raise RuntimeError(WORKER_DIED.format(str(exc).splitlines()[0])) from exc
         finally:  # stopped early: the trials not yet done are not run
             for ref in pending:
