@@ -50,8 +50,9 @@ def add_seed_option(parser: argparse.ArgumentParser, draws: str) -> None:
 def add_backend_options(parser: argparse.ArgumentParser) -> None:
     """``--workers``, ``--backend`` and ``--address`` (:func:`open_backend` reads them)."""
     parser.add_argument("--workers", type=int, default=1,
-                        help="processes, or with --backend ray the CPUs of the local Ray "
-                        "instance (a cluster's own with --address; default 1)")
+                        help="processes for the lessons and the trials; with --backend ray "
+                        "the local Ray instance's CPUs (with --address the cluster's CPUs run "
+                        "the trials; default 1)")
     parser.add_argument("--backend", choices=("process", "ray"), default="process",
                         help="run the trials in a process pool or as Ray tasks (needs "
                         "partwarp[ray]; docs/distributed.md; default %(default)s)")
