@@ -43,7 +43,8 @@ def rows(path: Path) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", default="mug-on-rack,bowl-on-mug")
+    parser.add_argument("--tasks", default="mug-on-rack,bowl-on-mug",
+                        help="tasks of the same-rows check (\"\" skips it)")
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--wall-task", default="bowl-on-mug")
     parser.add_argument("--wall-trials", type=int, default=60)
@@ -60,7 +61,7 @@ def main() -> None:
               "|---|---|---|---|---|---|"]
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        for task in args.tasks.split(","):
+        for task in filter(None, args.tasks.split(",")):
             files = {b: folder / f"{task}-{b}.jsonl" for b in ("process", "ray")}
             wall = {b: bench(task, args.trials, args.workers, b, f) for b, f in files.items()}
             pool, on_ray = rows(files["process"]), rows(files["ray"])

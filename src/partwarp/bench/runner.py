@@ -83,7 +83,11 @@ class ProcessBackend:
             finished = True
         except BrokenProcessPool as exc:  # a worker killed: its trial is lost, no other
             raise RuntimeError(WORKER_DIED.format(exc)) from exc
-        finally:  # stopped early: drop the queued trials and leave the running ones
+        finally:
+            if not finished:  # stopped early (Ctrl-C, an error): no trial goes on running
+                # Python 3.14 has pool.terminate_workers(); before it, the pool's processes
+                for process in (getattr(pool, "_processes", None) or {}).values():
+                    process.terminate()
             pool.shutdown(wait=finished, cancel_futures=True)
 
 
