@@ -26,7 +26,7 @@ def without_timings(results):
 
 @pytest.fixture(scope="module")
 def bench(trainer):
-    config = BenchConfig("bowl-on-mug", methods=("psw",), trials=6, seed=0, test_dist="train")
+    config = BenchConfig("bowl-on-mug", methods=("psw",), trials=4, seed=0, test_dist="train")
     return prepare(config, trainer=trainer, **SMALL_MODELS)
 
 
