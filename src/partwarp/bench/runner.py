@@ -81,7 +81,7 @@ class ProcessBackend:
             for future in as_completed(futures):
                 yield future.result()
             finished = True
-        except BrokenProcessPool as exc:  # a worker killed: its trial is lost, no other
+        except BrokenProcessPool as exc:  # a worker killed: the trials in flight are lost
             raise RuntimeError(WORKER_DIED.format(exc)) from exc
         finally:
             if not finished:  # stopped early (Ctrl-C, an error): no trial goes on running
