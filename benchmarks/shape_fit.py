@@ -38,10 +38,10 @@ from multiprocessing import Pool
 
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
+from common import random_pose
 from threadpoolctl import threadpool_limits
 
-from partwarp.geometry import make_pose, rotation_angle
+from partwarp.geometry import rotation_angle
 from partwarp.objects import PartObject, get_family
 from partwarp.observe import observe, orbit_camera
 from partwarp.warp import FitOptions, ShapeModel, fit_shape, train_shape_model
@@ -89,12 +89,6 @@ def _axis_error_deg(case: str, fit_pose: np.ndarray, pose: np.ndarray,
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
-def _random_pose(mode: str, rng: np.random.Generator) -> np.ndarray:
-    rot = (Rotation.from_rotvec([0, 0, rng.uniform(-np.pi, np.pi)]) if mode == "upright"
-           else Rotation.random(random_state=rng))
-    return make_pose(rot, [rng.uniform(0.4, 0.5), rng.uniform(-0.1, 0.1), 0.0])
-
-
 def _train(family: str, seed: int) -> tuple[dict[str, ShapeModel], dict[str, float]]:
     fam = get_family(family)
     train = fam.sample_many("train", 5, seed)
@@ -122,7 +116,7 @@ def _test_object(job: tuple[str, str, int]) -> list[dict]:
     obj = get_family(family).sample(dist, rng)
     rows = []
     for mode in MODES:
-        pose = _random_pose(mode, rng)
+        pose = random_pose(mode, rng)
         moved = obj.transformed(pose)
         cam = orbit_camera(pose[:3, 3] + [0, 0, 0.05], args.distance, rng.uniform(0, 360), 25,
                            width=args.width, height=args.width * 3 // 4)
@@ -173,7 +167,7 @@ def _timing(args: argparse.Namespace) -> list[str]:
             for index in range(args.n_timing):
                 rng = np.random.default_rng([args.seed, 0, 0, index])
                 obj = get_family("mug").sample("train", rng)
-                pose = _random_pose(mode, rng)
+                pose = random_pose(mode, rng)
                 cam = orbit_camera(pose[:3, 3] + [0, 0, 0.05], args.distance,
                                    rng.uniform(0, 360), 25, width=args.width,
                                    height=args.width * 3 // 4)
