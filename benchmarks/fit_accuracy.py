@@ -3,7 +3,8 @@
 The cases of issue 21, each on the same clouds: the handle fitted with its relations to the
 cup (``fit_object``'s ``labels`` variant, PSW's fit) in any pose, upright, and upright with the
 camera's position (the free-space term); the handle alone in any pose (``parts``, no cup); the
-whole mug (one model, interaction warping's representation) upright and in any pose.
+whole mug (one model, interaction warping's representation) upright and in any pose; and, as
+the simulated benchmark fits, any pose with the camera's position.
 
 Test clouds: ``--n`` mugs of each of the ``train`` and ``wide`` distributions (streams
 ``[seed, 21, dist, i]``, disjoint from the training objects'), and, when ``--real`` names a
@@ -64,11 +65,13 @@ class Case:
 
 CASES = (
     Case("handle, any pose", "handle", "any", "labels"),
+    Case("handle, any pose + camera", "handle", "any", "labels", viewpoints=True),
     Case("handle alone, any pose", "handle", "any", "parts"),
     Case("handle, upright", "handle", "upright", "labels"),
     Case("handle, upright + camera", "handle", "upright", "labels", viewpoints=True),
     Case("whole mug, upright", "whole", "upright", "whole"),
     Case("whole mug, any pose", "whole", "any", "whole"),
+    Case("whole mug, any pose + camera", "whole", "any", "whole", viewpoints=True),
 )
 
 # the issue's measurements on 3 `train` mugs (reference implementations and partwarp before it)

@@ -7,12 +7,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from partwarp.category import CategoryModel, fit_object, train_category
-from partwarp.geometry import make_pose, nearest_distances
+from partwarp.geometry import make_pose, nearest_distances, rotation_angle
 from partwarp.objects import get_family
-from partwarp.observation import orbit_camera
+from partwarp.observation import Observation, orbit_camera
 from partwarp.observe import observe
 from partwarp.relations import LabelRule, find_adjacency, near_labels, part_labellings
 from partwarp.warp import fit_shape
+from partwarp.warp.evaluate import surface_chamfer
 
 TRAIN = dict(n_points=1000, cpd_points=200)
 
@@ -114,6 +115,39 @@ def test_whole_and_parts_variants_reconstruct_every_part(mug_model):
         assert set(points) == {"cup", "handle"}
         for name, cloud in clouds.items():
             assert nearest_distances(cloud, points[name]).mean() < 0.006, (variant, name)
+
+
+@pytest.mark.parametrize("seed", [31, 32, 33])
+def test_a_handle_in_any_pose_is_fitted_the_right_way_up_by_its_cup(mug_model, seed):
+    # a handle alone is a C that fits as well turned 180 degrees about the cup (top and bottom
+    # swapped): with the parts' relations the cup's axis tells them apart
+    rng = np.random.default_rng(seed)
+    pose = make_pose(Rotation.random(random_state=rng), [0.4, -0.2, 0.3])
+    world = get_family("mug").sample("train", rng).transformed(pose)
+    clouds = world.sample_points(1500, rng)
+    handle = fit_object(mug_model, clouds, mode="any", variant="labels", rng=0).fits["handle"]
+    assert np.degrees(rotation_angle(handle.pose[:3, :3], pose[:3, :3])) < 10.0
+    assert handle.mode == "any"
+
+
+@pytest.mark.parametrize("seed", [47, 48])
+def test_the_camera_position_does_not_make_a_handle_fit_worse(mug_model, seed):
+    # both views made the handle's fit worse with the camera's position than without it
+    # (1.61 -> 1.73 mm, 1.75 -> 1.84 mm) while the model could match observed points to its
+    # surfaces that face away from the camera
+    rng = np.random.default_rng(seed)
+    mug = get_family("mug").sample("train", rng)
+    pose = make_pose(Rotation.from_euler("z", rng.uniform(0, 360), degrees=True), [0.4, -0.2, 0])
+    world = mug.transformed(pose)
+    camera = orbit_camera(pose[:3, 3] + [0, 0, 0.05], 0.5, rng.uniform(0, 360), 25, width=1280,
+                          height=960)
+    seen = observe({n: p.mesh for n, p in world.parts.items()}, camera, rng, max_points=1000)
+    errors = []
+    for views in (np.zeros((0, 3)), seen.viewpoints):
+        fit = fit_object(mug_model, Observation(seen.clouds, views), variant="labels", rng=0)
+        errors.append(surface_chamfer(fit.fits["handle"].mesh(mug_model.parts["handle"]),
+                                      world.parts["handle"].mesh, np.random.default_rng(0)))
+    assert errors[1] <= errors[0], errors
 
 
 def test_a_peg_steeper_than_any_in_training_is_fitted_at_its_tilt(mug_model):

@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 from partwarp.geometry import chamfer, check_cloud, make_pose, rotation_angle, transform_points
 from partwarp.objects import FAMILIES, get_family
 from partwarp.objects.rack import RackParams, build_rack
-from partwarp.observation import fuse, orbit_camera
+from partwarp.observation import Camera, fuse, orbit_camera
 from partwarp.observe import observe
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
 from partwarp.warp.evaluate import surface_chamfer
@@ -187,6 +187,7 @@ def test_no_object_in_metres_is_refused_by_the_cloud_checks(family):
     ({"n_starts": 0}, "n_starts must be None or an integer >= 1"),
     ({"noise": 0.0}, "noise must be positive"),
     ({"prune_iterations": 40}, "exceeds max_iterations"),
+    ({"facing_margin": -2.0}, r"facing_margin is a cosine in \(-1, 1\] or None"),
 ])
 def test_bad_fit_options_are_refused_when_made(options, message):
     with pytest.raises(ValueError, match=message):
@@ -203,3 +204,25 @@ def test_a_scale_per_axis_fits_a_stretched_shape_that_one_scale_cannot(data):
     one = fit_shape(model, cloud, rng=0, options=FitOptions(**pinned))
     np.testing.assert_allclose(per_axis.scale, stretch, atol=0.01)
     assert per_axis.chamfer_m < 0.5 * one.chamfer_m
+
+
+def test_a_cup_in_any_pose_seen_from_above_is_not_fitted_upside_down():
+    # looking into a cup, its inner wall can be matched to the outside of an upside-down
+    # cup's far wall; the camera sees only surface facing it, which the right way up does
+    cups = [o.parts["cup"].mesh for o in get_family("mug").sample_many("train", 8, seed=10)]
+    model = train_shape_model(cups[:5], np.random.default_rng(0), n_points=1500)
+    rng = np.random.default_rng(5)
+    errors = []
+    for cup in cups[5:]:
+        pose = make_pose(Rotation.random(random_state=rng), [0.45, 0.0, 0.2])
+        up = pose[:3, 2]
+        side = np.cross(up, rng.normal(size=3))
+        direction = up + side / np.linalg.norm(side)  # 45 degrees off the cup's axis
+        centre = pose[:3, 3] + 0.05 * up
+        cam = Camera.look_at(centre + 0.5 * direction / np.linalg.norm(direction), centre,
+                             width=1280, height=960)
+        seen = observe({"cup": cup.copy().apply_transform(pose)}, cam, rng)
+        fit = fit_shape(model, seen.clouds["cup"], mode="any", rng=0,
+                        viewpoints=seen.viewpoints)
+        errors.append(np.degrees(np.arccos(np.clip(fit.pose[:3, 2] @ up, -1.0, 1.0))))
+    assert max(errors) < 20.0, errors

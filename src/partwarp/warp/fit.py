@@ -168,9 +168,12 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
     problem = Problem(model, x, groups, mode, opt, views)
     # every kept start gets a few steps, then only the cheapest goes on (most converge alike)
     unit_scale = np.zeros(3 if opt.axis_scale else 1)  # log-scale
-    starts = [refine(problem, coarse_R[s], coarse_t[s], np.zeros(model.n_components),
-                     unit_scale, opt.prune_iterations)
-              for s in np.argsort(coarse_cost)[: opt.n_refine]]
+    order = np.argsort(coarse_cost)[: opt.n_refine]
+    poses = [(coarse_R[s], coarse_t[s]) for s in order]
+    if mode == "any":
+        poses += half_turns(mean_shape, *poses[0])
+    starts = [refine(problem, R, t, np.zeros(model.n_components), unit_scale,
+                     opt.prune_iterations) for R, t in poses]
     _, v, R, t, scale, _, pruned = min(starts, key=lambda result: result[0])
     if opt.free_tilt:
         problem = Problem(model, x, groups, "any", opt, views, upright_start=R)
@@ -181,3 +184,18 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
     return Fit(latent=v, pose=make_pose(R, t), scale=scale, cost=cost, chamfer_m=chamfer_m,
                iterations=pruned + iterations, time_s=time.perf_counter() - start_time, mode=mode,
                n_starts=len(rotations), n_observed=len(x))
+
+
+def half_turns(shape: np.ndarray, R: np.ndarray,
+               t: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The pose (R, t) of ``shape`` (N, 3) turned 180 degrees about each of its principal axes
+    through its centroid: the near-symmetric twins (a cup upside down, a handle's C top for
+    bottom) that trimmed ICP against the mean shape ranks alike but the full objective
+    (facing surfaces, free space, labels) tells apart."""
+    centre = shape.mean(axis=0)
+    axes = np.linalg.svd(shape - centre, full_matrices=False)[2]
+    out = []
+    for axis in axes:
+        turn = 2.0 * np.outer(axis, axis) - np.eye(3)  # 180 degrees about the axis
+        out.append((R @ turn, t + R @ centre - R @ turn @ centre))
+    return out

@@ -28,7 +28,11 @@ class FitOptions:
     surface invented where the cameras saw free space (a peg reconstructed longer than it is).
     Needs outward normals (models trained from meshes) and a cloud that holds all the cameras
     saw of the part (a part hidden by another part is not modelled). ``visible_points``: model
-    points (an even subset) tested for visibility, for speed.
+    points (an even subset) tested for visibility, for speed. ``facing_margin``: with cameras,
+    observed points only match model points that face a camera (cosine between the outward
+    normal and the ray from the camera below the margin; 0.3 leaves room for surfaces seen
+    edge-on and the warp's unmodelled turn of normals; None: every model point): a cup seen
+    from above otherwise fits as well upside down.
     ``free_tilt`` (upright fits): the starts are upright, the final refinement turns about every
     axis: for a part whose tilt differs between objects more than its model can warp (a rack's
     peg, 25-35 degrees steep in training, 10-60 on new racks). ``roll_weight`` (per rad^2) holds
@@ -56,6 +60,7 @@ class FitOptions:
     visible_weight: float = 1.0
     visible_trim: float = 0.05
     visible_points: int = 500
+    facing_margin: float | None = 0.3
     free_tilt: bool = False
     roll_weight: float = 100.0
 
@@ -74,6 +79,9 @@ class FitOptions:
         if self.prune_iterations > self.max_iterations:
             raise ValueError(f"FitOptions.prune_iterations ({self.prune_iterations}) exceeds "
                              f"max_iterations ({self.max_iterations})")
+        if self.facing_margin is not None and not -1.0 < self.facing_margin <= 1.0:
+            raise ValueError(f"FitOptions.facing_margin is a cosine in (-1, 1] or None, got "
+                             f"{self.facing_margin!r}")
         for name in ("trim", "visible_trim"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise ValueError(f"FitOptions.{name} is a fraction of matches dropped, in "

@@ -55,8 +55,7 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
     Returns (cost, latent, R, t, scale, chamfer_m, iterations) of the best state visited; the
     scale a float, or (3,) per axis.
     """
-    model, x, groups, mode, opt = (problem.model, problem.x, problem.groups, problem.mode,
-                                   problem.opt)
+    model, x, mode, opt = problem.model, problem.x, problem.mode, problem.opt
     base, comps = problem.base, problem.comps
     d = model.n_components
     prior_diag = opt.prior_weight / model.variances
@@ -67,7 +66,7 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
         s = np.exp(log_s)
         y = base + np.tensordot(v, comps, axes=1)
         q = s * y @ R.T
-        obs, mod, w, dist = match_points(q + t, x, groups, opt.trim)
+        obs, mod, w, dist = match_points(q + t, x, facing_groups(problem, q + t, R), opt.trim)
         chamfer_m = float(w @ dist)  # observed -> model only: the number callers judge by
         if len(problem.views):
             idx = problem.visible_idx
@@ -124,6 +123,22 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
         if opt.fit_scale:
             log_s = log_s + delta[-k:]
     return best
+
+
+def facing_groups(problem: Problem, points: np.ndarray, R: np.ndarray) -> Groups:
+    """The match groups less the model points that face away from every camera: a camera only
+    sees surface that faces it (without this a cup seen from above fits as well upside down,
+    its observed inner wall matched to the outside of the far wall). Unchanged without cameras,
+    and for a group that would keep no model point."""
+    if not len(problem.views) or problem.opt.facing_margin is None:
+        return problem.groups
+    normals = problem.model.normals @ R.T
+    rays = points[None] - problem.views[:, None]  # (k, N, 3)
+    cosine = np.einsum("ni,kni->kn", normals, rays) / np.linalg.norm(rays, axis=2)
+    facing = (cosine < problem.opt.facing_margin).any(axis=0)
+    kept = [(obs, mod[facing[mod]]) for obs, mod in problem.groups]
+    return [(obs, mod if len(mod) else full) for (obs, mod), (_, full) in
+            zip(kept, problem.groups, strict=True)]
 
 
 def jacobian(qm: np.ndarray, comps: np.ndarray, R: np.ndarray, s: np.ndarray, mode: Mode,
