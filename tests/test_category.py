@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from partwarp.category import CategoryModel, fit_object, train_category
-from partwarp.geometry import make_pose, nearest_distances, rotation_angle
+from partwarp.geometry import make_pose, nearest_distances
 from partwarp.objects import get_family
 from partwarp.observation import Observation, orbit_camera
 from partwarp.observe import observe
@@ -115,19 +115,6 @@ def test_whole_and_parts_variants_reconstruct_every_part(mug_model):
         assert set(points) == {"cup", "handle"}
         for name, cloud in clouds.items():
             assert nearest_distances(cloud, points[name]).mean() < 0.006, (variant, name)
-
-
-@pytest.mark.parametrize("seed", [31, 32, 33])
-def test_a_handle_in_any_pose_is_fitted_the_right_way_up_by_its_cup(mug_model, seed):
-    # a handle alone is a C that fits as well turned 180 degrees about the cup (top and bottom
-    # swapped): with the parts' relations the cup's axis tells them apart
-    rng = np.random.default_rng(seed)
-    pose = make_pose(Rotation.random(random_state=rng), [0.4, -0.2, 0.3])
-    world = get_family("mug").sample("train", rng).transformed(pose)
-    clouds = world.sample_points(1500, rng)
-    handle = fit_object(mug_model, clouds, mode="any", variant="labels", rng=0).fits["handle"]
-    assert np.degrees(rotation_angle(handle.pose[:3, :3], pose[:3, :3])) < 10.0
-    assert handle.mode == "any"
 
 
 @pytest.mark.parametrize("seed", [47, 48])

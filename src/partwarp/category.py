@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from partwarp.conventions import Mode, OutputExistsError, RandomLike, as_generator
 from partwarp.fileformat import load_arrays, parse_header, write_arrays
-from partwarp.geometry import check_cloud, invert_pose, nearest_distances, transform_points
+from partwarp.geometry import check_cloud, nearest_distances
 from partwarp.objects.base import PartObject
 from partwarp.observation import Observation
 from partwarp.relations import (
@@ -40,7 +40,6 @@ from partwarp.relations import (
     part_labellings,
     part_thresholds,
     partners,
-    tilting_parts,
 )
 from partwarp.warp import Fit, FitOptions, ModelFileError, ShapeModel, fit_shape, train_shape_model
 from partwarp.warp.model import CPD_POINTS
@@ -51,6 +50,8 @@ WHOLE = "whole"
 Variant = Literal["labels", "parts", "whole"]
 VARIANTS: tuple[Variant, ...] = ("labels", "parts", "whole")
 _DENSE = 5000  # surface samples per part for adjacency and labels at training time
+ELONGATED = 0.5  # second / first singular value of a part's points below this: it has an axis
+TILT_SPREAD_DEG = 5.0  # axes of a part this far apart across training objects: it tilts
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,7 +175,26 @@ def train_category(objects: Sequence[PartObject], rng: RandomLike = 0, *,
     source = dense[whole.metadata["canonical_index"]]
     whole_parts = np.argmin([nearest_distances(whole.points, source[n]) for n in names], axis=0)
     return CategoryModel(objects[0].category, names, models, adjacency, labels, whole,
-                         whole_parts.astype(np.int8), thresholds, rule, tilting_parts(dense, names))
+                         whole_parts.astype(np.int8), thresholds, rule, _tilting(dense, names))
+
+
+def _tilting(dense: Sequence[Mapping[str, np.ndarray]], names: Sequence[str]) -> tuple[str, ...]:
+    """The elongated parts whose axis direction differs by more than ``TILT_SPREAD_DEG``
+    between training objects (a rack's peg, a spout; not a mug's handle or a trunk)."""
+    tilting = []
+    for name in names:
+        axes = []
+        for clouds in dense:
+            _, sv, vt = np.linalg.svd(clouds[name] - clouds[name].mean(axis=0),
+                                      full_matrices=False)
+            if sv[1] >= ELONGATED * sv[0]:
+                break  # no clear axis on this object: nothing to tilt
+            axes.append(vt[0])
+        else:
+            cosines = np.abs(np.stack(axes) @ np.stack(axes).T).clip(max=1.0)
+            if np.degrees(np.arccos(cosines.min())) > TILT_SPREAD_DEG:
+                tilting.append(name)
+    return tuple(tilting)
 
 
 @dataclass(frozen=True)
@@ -232,7 +252,7 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
                          f"{list(model.part_names)}")
     rng = as_generator(rng)
     options = options or FitOptions()
-    tilted = dataclasses.replace(options, free_tilt=True)
+    tilted = dataclasses.replace(options, free_tilt=mode == "upright")
     observed = {n: c for n, c in clouds.items() if len(c) >= min_points}
     missing = tuple(n for n in model.part_names if n not in observed)
     if not observed:
@@ -247,34 +267,22 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
         return ObjectFit(model.category, variant, {WHOLE: whole}, missing,
                          time.perf_counter() - start)
     fits: dict[str, Fit] = {}
-    # in any pose the first part (cup, trunk, body) is fitted first and the others upright in
-    # its frame: a handle alone is a C whose top and bottom look alike (turned 180 degrees about
-    # the cup, it fits as well), the cup's axis tells them apart
-    host = model.part_names[0] if (variant == "labels" and mode == "any"
-                                   and model.part_names[0] in observed) else None
     for name in model.part_names:
         if name not in observed:
             continue
-        in_host = host is not None and name != host
-        frame = fits[host].pose if in_host and host else np.eye(4)
-        inverse = invert_pose(frame)
-        local = {n: transform_points(inverse, c) for n, c in observed.items()}
-        part_mode: Mode = "upright" if in_host else mode
         obs_labels = model_labels = None
         if variant == "labels":
             present = [n for n in partners(model.adjacency, name) if n in observed]
             observed_sets = part_labellings(
-                local, name, present, model.rule, with_height=part_mode == "upright",
+                observed, name, present, model.rule, with_height=mode == "upright",
                 thresholds=model.thresholds[name] if model.rule.calibrated else None)
             if observed_sets:
                 obs_labels = list(observed_sets.values())
                 model_labels = [model.labels[name][k] for k in observed_sets]
-        fit = fit_shape(model.parts[name], local[name], mode=part_mode, rng=rng,
-                        options=tilted if part_mode == "upright" and (
-                            name in model.tilting or in_host) else options,
-                        viewpoints=transform_points(inverse, views), observed_labels=obs_labels,
-                        model_labels=model_labels)
-        fits[name] = dataclasses.replace(fit, pose=frame @ fit.pose, mode=mode)
+        fits[name] = fit_shape(model.parts[name], observed[name], mode=mode, rng=rng,
+                               options=tilted if name in model.tilting else options,
+                               viewpoints=views, observed_labels=obs_labels,
+                               model_labels=model_labels)
     return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
 
 

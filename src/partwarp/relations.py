@@ -34,8 +34,6 @@ ADJACENCY_DISTANCE = 0.005
 """Two parts are adjacent if at least ``ADJACENCY_MIN_POINTS`` surface samples of one lie within
 this many metres of the other (5 mm: parts that are attached, not merely close)."""
 ADJACENCY_MIN_POINTS = 10
-ELONGATED = 0.5  # second / first singular value of a part's points below this: it has an axis
-TILT_SPREAD_DEG = 5.0  # axes of a part this far apart across training objects: it tilts
 HEIGHT = "height"
 """Key of the height labelling among a part's labellings (the others are keyed by partner)."""
 
@@ -140,24 +138,3 @@ def part_labellings(clouds: Mapping[str, np.ndarray], part: str, neighbours: Seq
             split = min(float(c[:, 2].min()) for c in clouds.values()) + limits[HEIGHT]
         labels[HEIGHT] = height_labels(clouds[part], split)
     return labels
-
-
-def tilting_parts(dense: Sequence[Mapping[str, np.ndarray]],
-                  names: Sequence[str]) -> tuple[str, ...]:
-    """The elongated parts whose axis direction differs by more than ``TILT_SPREAD_DEG``
-    between training objects (a rack's peg, a spout; not a mug's handle or a trunk);
-    ``dense``: per training object, part name -> (n, 3) surface samples in its frame."""
-    tilting = []
-    for name in names:
-        axes = []
-        for clouds in dense:
-            _, sv, vt = np.linalg.svd(clouds[name] - clouds[name].mean(axis=0),
-                                      full_matrices=False)
-            if sv[1] >= ELONGATED * sv[0]:
-                break  # no clear axis on this object: nothing to tilt
-            axes.append(vt[0])
-        else:
-            cosines = np.abs(np.stack(axes) @ np.stack(axes).T).clip(max=1.0)
-            if np.degrees(np.arccos(cosines.min())) > TILT_SPREAD_DEG:
-                tilting.append(name)
-    return tuple(tilting)

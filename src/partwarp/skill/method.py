@@ -53,9 +53,12 @@ class Method:
 # lib/object_warping.py, learn_warp.py): every one of the 12 yaw starts optimised, not the best
 # few, with a scale per axis; the final pose the Kabsch alignment of the interaction points
 # alone; models of 10 training meshes (8 PCA dimensions follow: min(K - 1, 8)) whose
-# whole-object warps register dense clouds. What still differs is in docs/skills.md.
+# whole-object warps register dense clouds. What still differs is in docs/skills.md. Its fits
+# match observed points to every model point, as its reference does: restricted to surface
+# facing a camera (FitOptions.facing_margin), IW's median offset grew in 13 of 20 mug-on-rack
+# trials (success 3 -> 1 of 20) while PSW's stayed the same.
 IW_RECIPE = Method("iw", "whole", False,
-                   fit=FitOptions(n_refine=12, axis_scale=True),
+                   fit=FitOptions(n_refine=12, axis_scale=True, facing_margin=None),
                    surface_weight=0.0, n_train=10, dense_whole=True)
 
 METHODS: dict[str, Method] = {m.name: m for m in (
