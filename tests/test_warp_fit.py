@@ -78,9 +78,14 @@ def test_label_groups_restrict_matches(data):
                   model_labels=mod_labels)
 
 
-def test_a_train_cup_seen_from_one_side_is_reconstructed_within_2_5_mm():
+def _cups_and_model(n_points: int):
+    """8 train cups and a shape model of the first 5 (the other 3 are new to it)."""
     cups = [o.parts["cup"].mesh for o in get_family("mug").sample_many("train", 8, seed=10)]
-    model = train_shape_model(cups[:5], np.random.default_rng(0), n_points=3000)
+    return cups, train_shape_model(cups[:5], np.random.default_rng(0), n_points=n_points)
+
+
+def test_a_train_cup_seen_from_one_side_is_reconstructed_within_2_5_mm():
+    cups, model = _cups_and_model(3000)
     rng = np.random.default_rng(1)
     errors = []
     for cup in cups[5:]:
@@ -209,8 +214,7 @@ def test_a_scale_per_axis_fits_a_stretched_shape_that_one_scale_cannot(data):
 def test_a_cup_in_any_pose_seen_from_above_is_not_fitted_upside_down():
     # looking into a cup, its inner wall can be matched to the outside of an upside-down
     # cup's far wall; the camera sees only surface facing it, which the right way up does
-    cups = [o.parts["cup"].mesh for o in get_family("mug").sample_many("train", 8, seed=10)]
-    model = train_shape_model(cups[:5], np.random.default_rng(0), n_points=1500)
+    cups, model = _cups_and_model(1500)
     rng = np.random.default_rng(5)
     errors = []
     for cup in cups[5:]:
