@@ -62,7 +62,7 @@ def check_pour(world: World, task: Task, scene: Scene, placement: np.ndarray, *,
         return Outcome(False, "clipping", depth, 0.0, "clipping", penetrations, pose,
                        mug.pose(world.client))
     share = FILL / particles  # of the body's volume, per drop
-    mass = WATER_KG_M3 * share * abs(scene.child.parts["body"].mesh.volume)
+    mass = WATER_KG_M3 * share * vessel.volume_m3
     live: list[int] = []
     ends: list[tuple[np.ndarray, bool]] = []  # where each drop came to rest; in the cup?
     for step in range(1, TURN_STEPS + SETTLE_STEPS + 1):

@@ -29,10 +29,12 @@ MAX_TURN_DEG = 150.0  # a vessel that holds its liquid beyond this is not a pour
 
 @dataclass(frozen=True, eq=False)
 class Vessel:
-    """A vessel's body as points (``interior``, (n, 3), object frame) and its spout's tip:
-    ``tip`` (3,) and ``pouring`` (3,), the tip's outward direction, object frame."""
+    """A vessel's body as points (``interior``, (n, 3), object frame) of ``volume_m3`` in
+    all, and its spout's tip: ``tip`` (3,) and ``pouring`` (3,), the tip's outward direction,
+    object frame."""
 
     interior: np.ndarray
+    volume_m3: float
     tip: np.ndarray
     pouring: np.ndarray
 
@@ -50,7 +52,8 @@ class Vessel:
         if not body.is_watertight:  # a real kettle's body, open where the lid and spout sit
             body = body.convex_hull
         tip = obj.frames["spout_tip"]
-        return cls(interior_grid(body, INTERIOR_SAMPLES), tip[:3, 3].copy(), tip[:3, 2].copy())
+        return cls(interior_grid(body, INTERIOR_SAMPLES), float(body.volume), tip[:3, 3].copy(),
+                   tip[:3, 2].copy())
 
     def below(self, pose: np.ndarray, height: float) -> float:
         """The share of the body (posed by ``pose``, 4 x 4) below world height ``height``."""
