@@ -109,6 +109,12 @@ class Task:
                               "parent": posed_parent.params})
 
 
+def upwards(_: PartObject) -> np.ndarray:
+    """(1, 3) clearing directions of a child that comes away from its parent upwards (a bowl
+    off a mug, a vessel held over one)."""
+    return np.array([[0.0, 0.0, 1.0]])
+
+
 @dataclass(frozen=True)
 class Scene:
     """A trial's objects (object frames) and their start poses (4, 4; object -> world)."""

@@ -12,7 +12,7 @@ import numpy as np
 
 from partwarp.geometry import line_distance, make_pose, transform_points
 from partwarp.objects.base import PartObject
-from partwarp.tasks.base import CLEARANCE_M, Task
+from partwarp.tasks.base import CLEARANCE_M, Task, upwards
 
 
 def bowl_on_mug_pose(bowl: PartObject, mug: PartObject) -> np.ndarray:
@@ -26,11 +26,6 @@ def bowl_on_mug_pose(bowl: PartObject, mug: PartObject) -> np.ndarray:
     # the lowest height at which the bowl is as wide as the rim: it rests there
     height = float(v[wide, 2].min()) if wide.any() else 0.0
     return make_pose(None, rim - [axis[0], axis[1], height])
-
-
-def up(_: PartObject) -> np.ndarray:
-    """(1, 3): a bowl comes off a mug upwards."""
-    return np.array([[0.0, 0.0, 1.0]])
 
 
 def bowl_wider_than_rim(bowl: PartObject, mug: PartObject) -> bool:
@@ -47,6 +42,6 @@ def rim_to_bowl_axis(bowl: PartObject, bowl_pose: np.ndarray, mug: PartObject,
     return float(line_distance(rim[None], through, bowl_pose[:3, :3] @ axis[:3, 2])[0])
 
 
-TASK = Task("bowl-on-mug", "bowl", "mug", bowl_on_mug_pose, up,
+TASK = Task("bowl-on-mug", "bowl", "mug", bowl_on_mug_pose, upwards,
             (("rim", "outer_radius"), ("rim", "rim_radius")), parent_fixed=False,
             solvable=bowl_wider_than_rim, offset=rim_to_bowl_axis)

@@ -23,7 +23,7 @@ from partwarp.geometry import make_pose, transform_points, yaw_matrix
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import TABLE_Z  # a constant: importing it needs no pybullet
 from partwarp.skill.part_map import PartMap
-from partwarp.tasks.base import Task
+from partwarp.tasks.base import Task, upwards
 from partwarp.tasks.liquid import UP, Vessel
 
 TIP_ABOVE_RIM_M = 0.03
@@ -69,11 +69,6 @@ def _surface(mesh: trimesh.Trimesh) -> np.ndarray:
     return trimesh.sample.sample_surface(mesh, SURFACE_SAMPLES, seed=0)[0]
 
 
-def up(_: PartObject) -> np.ndarray:
-    """(1, 3): a vessel held over a mug comes away upwards."""
-    return np.array([[0.0, 0.0, 1.0]])
-
-
 def can_pour(vessel: PartObject, _: PartObject) -> bool:
     """The vessel has a spout its liquid leaves by when turned (:meth:`Vessel.tipping_angle`)."""
     try:
@@ -93,7 +88,7 @@ def tip_to_rim_centre(vessel: PartObject, vessel_pose: np.ndarray, mug: PartObje
 
 def _pouring_task(name: str, child: str, learn_child: str | None = None,
                   part_map: PartMap | None = None) -> Task:
-    return Task(name, child, "mug", pre_pour_pose, up, (("spout_tip",), ("rim", "rim_radius")),
+    return Task(name, child, "mug", pre_pour_pose, upwards, (("spout_tip",), ("rim", "rim_radius")),
                 parent_fixed=False, solvable=can_pour, offset=tip_to_rim_centre, check="pour",
                 interaction_m=INTERACTION_M,
                 learn_child=learn_child, part_map=part_map)
