@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from partwarp.bench.success import MAX_PENETRATION_M, Outcome
+from partwarp.bench.success import MAX_PENETRATION_M, Outcome, penetrating_contacts
 from partwarp.geometry import invert_pose, transform_points
 from partwarp.sim.world import TABLE_Z, World
 from partwarp.tasks import Scene, Task
@@ -56,8 +56,7 @@ def check_pour(world: World, task: Task, scene: Scene, placement: np.ndarray, *,
     mug = world.spawn(scene.parent, scene.parent_pose)
     held = world.spawn(scene.child, pose, fixed=True)
     depth = world.penetration(held.body_id)
-    penetrations = np.array([[*c.position, -c.distance] for c in world.contacts(held.body_id)
-                             if c.distance < 0]).reshape(-1, 4)
+    penetrations = penetrating_contacts(world, held.body_id)
     if depth > MAX_PENETRATION_M:
         return Outcome(False, "clipping", depth, 0.0, "clipping", penetrations, pose,
                        mug.pose(world.client))

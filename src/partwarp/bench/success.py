@@ -80,8 +80,7 @@ def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarra
     body = world.spawn(scene.child, child_pose)
     child = body.body_id
     depth = world.penetration(child)
-    penetrations = np.array([[*c.position, -c.distance] for c in world.contacts(child)
-                             if c.distance < 0]).reshape(-1, 4)
+    penetrations = penetrating_contacts(world, child)
     free = None if task.parent_fixed else _released(world, scene.parent, scene.parent_pose,
                                                     held.body_id)
     parent = (held if free is None else free).body_id
@@ -103,6 +102,13 @@ def check_placement(world: World, task: Task, scene: Scene, placement: np.ndarra
         failure = "stuck_upside_down"
     ours = "clipping" if depth > MAX_PENETRATION_M else failure
     return Outcome(ours is None, ours, depth, force, failure, penetrations, *rest)
+
+
+def penetrating_contacts(world: World, body: int) -> np.ndarray:
+    """(k, 4) ``body``'s penetrating contacts found by the last detection: world point on it,
+    depth (m)."""
+    return np.array([[*c.position, -c.distance] for c in world.contacts(body)
+                     if c.distance < 0]).reshape(-1, 4)
 
 
 def _released(world: World, obj: PartObject, pose: np.ndarray, body: int) -> SimBody:

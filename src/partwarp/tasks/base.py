@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 from scipy.spatial.transform import Rotation
 
 from partwarp.conventions import Mode
@@ -107,6 +108,12 @@ class Task:
                              final @ invert_pose(child_start), tuple(self.approach(posed_parent)),
                              {"expert": True, "child": child.params,
                               "parent": posed_parent.params})
+
+
+def surface_samples(mesh: trimesh.Trimesh, n: int) -> np.ndarray:
+    """(n, 3) fixed surface samples of ``mesh``: an expert's pose from them is the same for the
+    same mesh every time."""
+    return trimesh.sample.sample_surface(mesh, n, seed=0)[0]
 
 
 def upwards(_: PartObject) -> np.ndarray:

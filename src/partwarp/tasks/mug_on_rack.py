@@ -9,11 +9,10 @@ peg, from the tip towards the trunk. Offset: the peg's axis to the centre of the
 from __future__ import annotations
 
 import numpy as np
-import trimesh
 
 from partwarp.geometry import line_distance, make_pose, transform_points
 from partwarp.objects.base import PartObject
-from partwarp.tasks.base import CLEARANCE_M, Task
+from partwarp.tasks.base import CLEARANCE_M, Task, surface_samples
 
 HANG_ALONG = 0.8
 SURFACE_SAMPLES = 5000
@@ -32,14 +31,10 @@ def hang_mug_pose(mug: PartObject, rack: PartObject, *, along: float = HANG_ALON
     pose = make_pose(R, base + along * (tip - base) - R @ opening[:3, 3])
     # centre the peg in the real gap between handle and wall (the opening frame sits at the
     # mid-height gap of the untapered loop): move the mug along ``up`` by half the imbalance
-    gaps = [line_distance(transform_points(pose, _surface(mug.parts[n].mesh)), base, axis).min()
-            for n in ("handle", "cup")]
+    gaps = [line_distance(transform_points(pose, surface_samples(mug.parts[n].mesh,
+                                                                 SURFACE_SAMPLES)),
+                          base, axis).min() for n in ("handle", "cup")]
     return make_pose(None, 0.5 * (gaps[1] - gaps[0]) * up) @ pose
-
-
-def _surface(mesh: trimesh.Trimesh) -> np.ndarray:
-    """(SURFACE_SAMPLES, 3) fixed surface samples (the same mesh always gives the same pose)."""
-    return trimesh.sample.sample_surface(mesh, SURFACE_SAMPLES, seed=0)[0]
 
 
 def peg_directions(rack: PartObject) -> np.ndarray:

@@ -16,14 +16,13 @@ cans through ``PART_MAP``; the teapot's lid has no counterpart.
 from __future__ import annotations
 
 import numpy as np
-import trimesh
 from scipy.spatial import cKDTree
 
 from partwarp.geometry import make_pose, transform_points, yaw_matrix
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import TABLE_Z  # a constant: importing it needs no pybullet
 from partwarp.skill.part_map import PartMap
-from partwarp.tasks.base import Task, upwards
+from partwarp.tasks.base import Task, surface_samples, upwards
 from partwarp.tasks.liquid import UP, Vessel
 
 TIP_ABOVE_RIM_M = 0.03
@@ -55,18 +54,13 @@ def _lift_clear(vessel: PartObject, pose: np.ndarray, mug: PartObject) -> float:
     """How far (m, >= 0) to raise ``vessel`` at ``pose`` so that each of its points is
     ``CLEAR_M`` above the table and above every point of ``mug`` within ``CLEAR_M`` of it
     horizontally (the spout's tip itself stays over the opening, where the mug is low)."""
-    points = transform_points(pose, _surface(vessel.mesh()))
-    mug_points = _surface(mug.mesh())
+    points = transform_points(pose, surface_samples(vessel.mesh(), SURFACE_SAMPLES))
+    mug_points = surface_samples(mug.mesh(), SURFACE_SAMPLES)
     near = cKDTree(mug_points[:, :2]).query_ball_point(points[:, :2], CLEAR_M)
     needed = [TABLE_Z + CLEAR_M - points[:, 2].min()]
     needed += [mug_points[i, 2].max() + CLEAR_M - z for i, z in zip(near, points[:, 2],
                                                                    strict=True) if i]
     return max(0.0, *needed)
-
-
-def _surface(mesh: trimesh.Trimesh) -> np.ndarray:
-    """(SURFACE_SAMPLES, 3) fixed surface samples (the same mesh always gives the same pose)."""
-    return trimesh.sample.sample_surface(mesh, SURFACE_SAMPLES, seed=0)[0]
 
 
 def can_pour(vessel: PartObject, _: PartObject) -> bool:
