@@ -78,14 +78,30 @@ def register_nonrigid(
 
 
 def _registration_class() -> type:
-    """pycpd's deformable CPD with a cheaper M-step (imported lazily, keeping imports fast).
+    """pycpd's deformable CPD with cheaper E- and M-steps (imported lazily, keeping imports
+    fast), giving the same numbers.
 
-    pycpd builds ``diag(P1) @ G`` as a dense (m, m) by (m, m) product; scaling G's rows gives the
-    same matrix in O(m^2), which makes training about twice as fast.
+    pycpd builds an (m, n, 3) array of differences for the squared distances and tiles the
+    normaliser to (m, n); summing one coordinate at a time in place is about 8 times faster.
+    It builds ``diag(P1) @ G`` as a dense (m, m) by (m, m) product; scaling G's rows gives the
+    same matrix in O(m^2).
     """
     from pycpd import DeformableRegistration
 
     class _FastDeformable(DeformableRegistration):
+        def expectation(self) -> None:
+            P, term = np.zeros((self.M, self.N)), np.empty((self.M, self.N))
+            for d in range(self.D):
+                np.subtract(self.X[None, :, d], self.TY[:, d, None], out=term)
+                P += term * term
+            np.exp(-P / (2 * self.sigma2), out=P)
+            c = (2 * np.pi * self.sigma2) ** (self.D / 2) * self.w / (1 - self.w) * self.M / self.N
+            den = P.sum(axis=0)
+            den[den == 0] = np.finfo(float).eps
+            P /= den + c
+            self.P, self.Pt1, self.P1 = P, P.sum(axis=0), P.sum(axis=1)
+            self.Np = np.sum(self.P1)
+
         def update_transform(self) -> None:
             A = self.P1[:, None] * self.G + self.alpha * self.sigma2 * np.eye(self.M)
             B = self.P @ self.X - self.P1[:, None] * self.Y
