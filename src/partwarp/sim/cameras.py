@@ -12,10 +12,11 @@ and fused over the cameras. ``DEFAULT_RESOLUTION`` is below R-NDF's 640 x 480 fo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from partwarp.geometry import transform_points
 from partwarp.observation import (
     RNDF_DISTANCE_M,
     RNDF_ELEVATION_DEG,
@@ -24,6 +25,7 @@ from partwarp.observation import (
     Camera,
     Observation,
 )
+from partwarp.perception.frames import Frame
 from partwarp.sim import load_pybullet
 from partwarp.sim.bodies import SimBody
 from partwarp.sim.world import TABLE_EXTENT, TABLE_Z, World
@@ -64,9 +66,36 @@ def render(world: World, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
 
     Pixels that see nothing have ``seg`` -1 (their points lie on the far plane).
     """
+    points, seg, _ = _render(world, camera)
+    return points, seg
+
+
+def render_frame(world: World, camera: Camera, bodies: Mapping[str, SimBody],
+                 name: str = "camera") -> Frame:
+    """What ``camera`` sees as an RGB-D :class:`~partwarp.perception.Frame` (table included),
+    with the true label ``"<body name>/<part>"`` of every pixel showing one of ``bodies``."""
+    points, seg, rgb = _render(world, camera)
+    depth = transform_points(camera.extrinsics, points)[:, 2]
+    depth[seg < 0] = 0.0
+    body_ids, links = seg & ((1 << _LINK_SHIFT) - 1), (seg >> _LINK_SHIFT) - 1
+    names: list[str] = []
+    truth = np.full(len(seg), -1, dtype=np.int64)
+    for body_name, body in bodies.items():
+        for link, part in body.link_parts.items():
+            label = f"{body_name}/{part}"
+            if label not in names:
+                names.append(label)
+            truth[(seg >= 0) & (body_ids == body.body_id) & (links == link)] = names.index(label)
+    shape = (camera.height, camera.width)
+    return Frame.from_camera(camera, rgb, depth.reshape(shape), name=name,
+                             truth=truth.reshape(shape), truth_names=names)
+
+
+def _render(world: World, camera: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World points (H*W, 3), segmentation values (H*W,) and colour (H, W, 3) uint8."""
     pb = load_pybullet()
     view, projection = camera.view_matrix(), projection_matrix(camera)
-    _, _, _, depth, seg = pb.getCameraImage(
+    _, _, rgba, depth, seg = pb.getCameraImage(
         camera.width, camera.height, view.T.reshape(-1).tolist(),
         projection.T.reshape(-1).tolist(), renderer=pb.ER_TINY_RENDERER,
         flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=world.client)
@@ -77,7 +106,8 @@ def render(world: World, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
                            2 * np.asarray(depth, np.float64).ravel() - 1,
                            np.ones(w * h)])
     world_h = ndc @ np.linalg.inv(projection @ view).T
-    return world_h[:, :3] / world_h[:, 3:], np.asarray(seg, np.int64).ravel()
+    rgb = np.asarray(rgba, np.uint8).reshape(h, w, 4)[:, :, :3]
+    return world_h[:, :3] / world_h[:, 3:], np.asarray(seg, np.int64).ravel(), rgb
 
 
 def observe(world: World, cameras: Sequence[Camera], bodies: Sequence[SimBody],

@@ -2,8 +2,8 @@
 
 Frames: world z up, metres; the floor is the plane z = 0 and the table's top is the plane
 z = ``TABLE_Z`` over ``TABLE_EXTENT`` (as in the R-NDF harness, where the table top is at about
-1.2 m). The table has no visual shape: cameras see only objects, and the workspace crop would
-remove the table's points anyway.
+1.2 m). Cameras see the table top, as real ones would; the segmented observations
+(:func:`partwarp.sim.cameras.observe`) keep only the objects' pixels.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from partwarp.sim.bodies import SimBody, spawn_object
 TABLE_Z = 1.2
 TABLE_EXTENT = ((0.1, 0.9), (-0.6, 0.6))  # x and y ranges of the table top (m)
 TABLE_THICKNESS = 0.05
+TABLE_RGBA = (0.55, 0.4, 0.25, 1.0)  # cameras see a wooden table top (perception removes it)
 TIME_STEP = 1.0 / 240.0  # PyBullet's default; success checks count steps of this length
 GRAVITY = -9.81
 PARTICLE_GROUP = 16  # a collision group bit of its own (Bullet uses 1 and 2 for bodies)
@@ -58,9 +59,12 @@ class World:
             (x0, x1), (y0, y1) = TABLE_EXTENT
             half = [(x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2]
             box = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+            look = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=TABLE_RGBA,
+                                        physicsClientId=c)
             self.table = pb.createMultiBody(
-                0.0, box, basePosition=[(x0 + x1) / 2, (y0 + y1) / 2,
-                                        TABLE_Z - TABLE_THICKNESS / 2], physicsClientId=c)
+                0.0, box, look, basePosition=[(x0 + x1) / 2, (y0 + y1) / 2,
+                                              TABLE_Z - TABLE_THICKNESS / 2],
+                physicsClientId=c)
 
     def spawn(self, obj: PartObject, pose: np.ndarray, fixed: bool = False) -> SimBody:
         """Add ``obj`` at ``pose`` (4, 4; object -> world); ``fixed`` makes it static."""
