@@ -1,0 +1,104 @@
+"""Parts labelled by the shape models themselves, no prompts: the category's whole-object model
+is fitted to the object's unlabelled cloud, each point takes the part of the nearest
+reconstructed point, and the part models, fitted to those labels, relabel the points by the
+nearest reconstructed part until the labels settle.
+
+Naming objects: of the clusters on the table, each category takes the one its whole-object model
+fits best (one-to-one, by the smallest total mean distance).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
+
+from partwarp.category import CategoryModel, fit_object
+from partwarp.conventions import Mode, RandomLike, as_generator
+from partwarp.observation import Observation
+from partwarp.warp import Fit, fit_shape
+
+REFIT_ROUNDS = 2  # part-model refits after the whole-object labels (measured: docs/perception.md)
+SETTLED = 0.005  # a refit that changes fewer labels than this share ends the rounds
+MAX_FIT_MM = 10.0  # a category whose best fit is farther than this from every cluster fits none
+
+
+@dataclass(frozen=True, eq=False)
+class ModelLabels:
+    """``labels`` (n,) index into ``part_names`` per point; ``chamfer_m``: the whole-object
+    fit's mean distance; ``rounds``: part-model refits run."""
+
+    labels: np.ndarray
+    part_names: tuple[str, ...]
+    chamfer_m: float
+    rounds: int
+
+    def clouds(self, points: np.ndarray) -> dict[str, np.ndarray]:
+        """Part -> its labelled points (parts with none left out)."""
+        return {n: points[self.labels == i] for i, n in enumerate(self.part_names)
+                if (self.labels == i).any()}
+
+
+def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.ndarray, *,
+                    mode: Mode = "upright", rng: RandomLike = 0, rounds: int = REFIT_ROUNDS,
+                    whole: Fit | None = None) -> ModelLabels:
+    """Part labels for ``points`` (n, 3), one object's unlabelled cloud, seen from
+    ``viewpoints`` (k, 3), by ``model``'s whole-object fit (``whole`` if already made) and then
+    ``rounds`` part refits."""
+    rng = as_generator(rng)
+    if whole is None:
+        whole = fit_shape(model.whole, points, mode=mode, rng=rng, viewpoints=viewpoints)
+    reconstructed = whole.points(model.whole)
+    labels = model.whole_parts[cKDTree(reconstructed).query(points)[1]].astype(np.int64)
+    done = 0
+    while done < rounds:
+        done += 1
+        names = model.part_names
+        seen = Observation({n: points[labels == i] for i, n in enumerate(names)}, viewpoints)
+        parts = fit_object(model, seen, mode=mode, variant="parts", rng=rng).part_points(model)
+        relabelled = _nearest_part(points, parts, names, labels)
+        changed = float(np.mean(relabelled != labels))
+        labels = relabelled
+        if changed < SETTLED:
+            break
+    return ModelLabels(labels, model.part_names, whole.chamfer_m, done)
+
+
+def _nearest_part(points: np.ndarray, parts: Mapping[str, np.ndarray], names: Sequence[str],
+                  labels: np.ndarray) -> np.ndarray:
+    """Each point's nearest reconstructed part; parts that were not fitted keep their points."""
+    distances = np.full((len(points), len(names)), np.inf)
+    for i, name in enumerate(names):
+        if name in parts:
+            distances[:, i] = cKDTree(parts[name]).query(points)[0]
+    out = np.argmin(distances, axis=1)
+    unfitted = ~np.isfinite(distances).any(1)
+    out[unfitted] = labels[unfitted]
+    return out
+
+
+def match_categories(clouds: Sequence[np.ndarray], models: Mapping[str, CategoryModel],
+                     viewpoints: np.ndarray, *, mode: Mode = "upright", rng: RandomLike = 0
+                     ) -> dict[str, tuple[int, Fit]]:
+    """Object name -> index of the cloud its model fits best, one cloud each, and that fit of
+    its whole-object model. ValueError if a model fits no cloud within ``MAX_FIT_MM`` or there
+    are fewer clouds than models."""
+    rng = as_generator(rng)
+    if len(clouds) < len(models):
+        raise ValueError(f"{len(models)} objects ({', '.join(models)}) were asked for but "
+                         f"{len(clouds)} were found on the table")
+    fits = [[fit_shape(model.whole, cloud, mode=mode, rng=rng, viewpoints=viewpoints)
+             for cloud in clouds] for model in models.values()]
+    cost = np.array([[fit.chamfer_m for fit in row] for row in fits])
+    rows, cols = linear_sum_assignment(cost)
+    for row, col in zip(rows, cols, strict=True):
+        if cost[row, col] * 1000 > MAX_FIT_MM:
+            name = list(models)[row]
+            raise ValueError(f"the {name} model fits nothing on the table: its best fit is "
+                             f"{cost[row, col] * 1000:.0f} mm from the points (at most "
+                             f"{MAX_FIT_MM:.0f} mm)")
+    chosen = dict(zip(rows.tolist(), cols.tolist(), strict=True))
+    return {name: (chosen[i], fits[i][chosen[i]]) for i, name in enumerate(models)}
