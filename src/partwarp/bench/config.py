@@ -10,6 +10,7 @@ from typing import Any
 
 from partwarp.conventions import Mode, check_mode
 from partwarp.objects import get_family
+from partwarp.perception import SEGMENTATIONS
 from partwarp.sim.cameras import DEFAULT_RESOLUTION
 from partwarp.skill import METHODS
 from partwarp.tasks import get_task
@@ -29,7 +30,8 @@ class BenchConfig:
     ``resolution``: camera image (width, height); ``depth_noise_m`` / ``drop``: see
     :func:`partwarp.sim.cameras.observe`; ``viewpoints``: the methods get the cameras'
     positions with the clouds (the fits' free-space term, :mod:`partwarp.observation`), as a
-    robot knows its cameras' extrinsics.
+    robot knows its cameras' extrinsics; ``segmentation``: where the clouds' part labels come
+    from (:data:`SEGMENTATIONS`, :mod:`partwarp.bench.observe`).
     """
 
     task: str
@@ -47,6 +49,7 @@ class BenchConfig:
     oracle: bool = True
     objects: Mapping[str, str] = field(default_factory=dict)
     demos: int = 1
+    segmentation: str = "truth"
 
     def __post_init__(self) -> None:
         get_task(self.task)
@@ -62,6 +65,13 @@ class BenchConfig:
                              f"of trials ({self.trials}), got {self.demos}")
         check_mode(self.pose_mode)
         task = get_task(self.task)
+        if self.segmentation not in SEGMENTATIONS:
+            raise ValueError(f"segmentation must be one of {SEGMENTATIONS}, got "
+                             f"{self.segmentation!r}")
+        if self.segmentation == "models" and task.learn_child:
+            raise ValueError(f"segmentation 'models' needs a model of the child's own category; "
+                             f"{self.task} learns from {task.learn_child} demonstrations and "
+                             f"has no {task.child} model (use 'prompts' or 'truth')")
         for dist in (self.test_dist, self.train_dist):  # before any training, not after it
             for category in {task.child, task.teacher, task.parent}:
                 get_family(category).check_dist(dist)
@@ -98,7 +108,9 @@ class TrialResult:
     the demonstration whose skill placed it; ``offset_m``: how far the placement is from the
     task's ideal (:attr:`partwarp.tasks.Task.offset`; None without task frames); ``poured`` /
     ``spilled``: a pour's shares of the liquid that left the vessel and of it that missed the
-    mug (:mod:`partwarp.bench.pour`; None for other checks)."""
+    mug (:mod:`partwarp.bench.pour`; None for other checks); ``labels``: with perception, the
+    share of each part's points ("child/cup") that got its label, and ``reprompt``: whether a
+    part came out missing or overlapping another (None with the truth's labels)."""
 
     trial: int
     method: str
@@ -117,6 +129,8 @@ class TrialResult:
     offset_m: float | None = None
     poured: float | None = None
     spilled: float | None = None
+    labels: Mapping[str, float] | None = None
+    reprompt: bool | None = None
 
     @property
     def paper_success(self) -> bool:

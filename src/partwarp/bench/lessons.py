@@ -21,6 +21,7 @@ from collections.abc import Callable, Mapping, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,13 +51,15 @@ Trainer = Callable[..., CategoryModel]
 @dataclass(frozen=True, eq=False)
 class Lesson:
     """One demonstration and what was learned from it: ``index`` in the run, the ``seed``
-    entropy it was drawn from, the demonstration, its scene and one skill per method."""
+    entropy it was drawn from, the demonstration, its scene, one skill per method, and the
+    run's own category models (category -> model; perception uses them)."""
 
     index: int
     seed: tuple[int, ...]
     demo: Demonstration
     scene: Scene
     skills: Mapping[str, Skill]
+    models: Mapping[str, CategoryModel] = field(default_factory=dict)
 
     def decisions(self) -> dict[str, dict[str, Any]]:
         """Method -> what its skill decided from the demonstration (JSON-friendly)."""
@@ -67,12 +70,14 @@ class Lesson:
 @dataclass(frozen=True, eq=False)
 class Bench:
     """Everything a worker needs: the config, the lessons (one per demonstration) and the test
-    objects given by the user (category -> objects; built-in families are sampled instead)."""
+    objects given by the user (category -> objects; built-in families are sampled instead);
+    ``frames_to``: a folder the trials save their rendered RGB-D frames in, or None."""
 
     config: BenchConfig
     task: Task
     lessons: tuple[Lesson, ...]
     test_objects: Mapping[str, Sequence[PartObject]] = field(default_factory=dict)
+    frames_to: Path | None = None
 
     def lesson(self, trial: int) -> Lesson:
         """The lesson whose skills trial ``trial`` uses."""
@@ -82,7 +87,7 @@ class Bench:
 def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject]] | None = None,
             test_objects: Mapping[str, Sequence[PartObject]] | None = None, *,
             trainer: Trainer = train_category, workers: int = 1, progress: bool = False,
-            **train_options: Any) -> Bench:
+            frames_to: str | Path | None = None, **train_options: Any) -> Bench:
     """Learn ``config.demos`` lessons (module docstring), in ``workers`` processes.
 
     ``train_objects``: category -> objects replacing the built-in ``train_dist`` draws (the
@@ -91,11 +96,15 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     ``trainer`` makes each category model, child first, from the lesson's rng, which the
     demonstration then goes on drawing from (default :func:`partwarp.category.train_category`;
     :meth:`partwarp.cache.ModelCache.train` reads them from disk instead), with
-    ``train_options``. Raises RuntimeError if an expert's demonstration fails the success check.
+    ``train_options``. ``frames_to``: a folder for the rendered RGB-D frames, the
+    demonstrations' in ``demo_DD`` and the trials' in ``trial_TTTTT`` (the frames format).
+    Raises RuntimeError if an expert's demonstration fails the success check.
     """
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
-    learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options)
+    frames_to = None if frames_to is None else Path(frames_to)
+    learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options,
+                    frames_to=frames_to)
     task = get_task(config.task)  # a lesson's steps: its category models, demonstration, skills
     models = len({task.teacher, task.parent}) * len(model_recipes(config))
     steps = models + 1 + len(config.methods)
@@ -111,7 +120,7 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
         for lesson in made:
             lessons.append(lesson)
             bar.update(steps * len(lessons) - bar.n)  # a lesson from the pool: all its steps
-    return Bench(config, task, tuple(lessons), dict(test_objects or {}))
+    return Bench(config, task, tuple(lessons), dict(test_objects or {}), frames_to)
 
 
 def ignore_interrupts() -> None:
@@ -140,7 +149,8 @@ def model_recipes(config: BenchConfig) -> tuple[Recipe, ...]:
 
 def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]],
                   trainer: Trainer, train_options: Mapping[str, Any], index: int, *,
-                  step: Callable[[], object] = lambda: None) -> Lesson:
+                  frames_to: Path | None = None, step: Callable[[], object] = lambda: None
+                  ) -> Lesson:
     """Lesson ``index``; ``step()`` after each of its models, its demonstration and each skill."""
     task = get_task(config.task)
     seed = (config.seed, LESSON_STREAM, index)
@@ -163,7 +173,9 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
                 step()
         child, parent = _demo_objects(task, objects[config.n_train], config, rng)
         scene = sample_scene(child, parent, rng)
-        demo = expert_demonstration(world, task, scene, *observe_scene(world, scene, config, rng))
+        seen = observe_scene(world, scene, config, rng, models[recipes[0]],
+                             None if frames_to is None else frames_to / f"demo_{index:02d}")
+        demo = expert_demonstration(world, task, scene, seen.child, seen.parent)
         outcome = check(world, task, scene, demo.transform)
         if not outcome.success:
             raise RuntimeError(f"demonstration {index}: the expert's placement fails the success "
@@ -176,7 +188,7 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
                                     rng=np.random.default_rng([*seed, stream_key(m)]),
                                     mode=config.pose_mode, delta=task.interaction_m)
             step()
-    return Lesson(index, seed, demo, scene, skills)
+    return Lesson(index, seed, demo, scene, skills, models[recipes[0]])
 
 
 def _demo_objects(task: Task, objects: Mapping[str, Sequence[PartObject]], config: BenchConfig,

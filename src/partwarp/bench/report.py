@@ -12,7 +12,14 @@ from typing import Any
 import numpy as np
 
 from partwarp.bench.config import UNAVAILABLE, BenchConfig, TrialResult
-from partwarp.bench.summary import demo_table, object_table, summarize, summary_table
+from partwarp.bench.summary import (
+    demo_table,
+    object_table,
+    perception_table,
+    summarize,
+    summarize_perception,
+    summary_table,
+)
 from partwarp.tasks import get_task
 
 
@@ -48,6 +55,9 @@ def report_markdown(config: BenchConfig, results: Sequence[TrialResult], command
              f"{config.demos}):", "", demo_table(results, config.rows, decisions), "",
              *(["Per test object:", "", objects, ""] if (objects := object_table(
                  results, config.rows)) else []),
+             *([f"Perception ({config.segmentation}), labels against the truth:", "",
+                perception_table(perceived), ""]
+               if (perceived := summarize_perception(results)) else []),
              f"Time per trial (all rows, one core): median "
              f"{np.median(list(per_trial.values())):.2f} s over {len(per_trial)} trials.",
              "", "Configuration: " + ", ".join(f"{k}={v}" for k, v in config.to_dict().items())]

@@ -161,3 +161,45 @@ def object_table(results: Sequence[TrialResult], rows: Sequence[str]) -> str:
 
 def _num(value: float | None, factor: float = 1.0, fmt: str = ".3f") -> str:
     return "-" if value is None else format(value * factor, fmt)
+
+
+@dataclass(frozen=True)
+class PerceptionSummary:
+    """How perception did over a run's trials (each trial once): per part ("child/cup"), the
+    mean, median and worst share of its points labelled right; the share of trials needing
+    re-prompting (a part missing or overlapping); the median time of one scene (s)."""
+
+    trials: int
+    mean_accuracy: Mapping[str, float]
+    median_accuracy: Mapping[str, float]
+    worst_accuracy: Mapping[str, float]
+    reprompt_rate: float
+    median_perceive_s: float | None
+
+
+def summarize_perception(results: Sequence[TrialResult]) -> PerceptionSummary | None:
+    """The run's :class:`PerceptionSummary`, None when its labels were the truth's."""
+    per_trial = {r.trial: r for r in results if r.reprompt is not None}
+    if not per_trial:
+        return None
+    trials = list(per_trial.values())
+    parts = dict.fromkeys(p for r in trials for p in r.labels or {})
+    shares = {p: [r.labels[p] for r in trials if r.labels and p in r.labels] for p in parts}
+    times = [r.timings["perceive_s"] for r in trials if "perceive_s" in r.timings]
+    return PerceptionSummary(
+        len(trials), {p: float(np.mean(v)) for p, v in shares.items()},
+        {p: float(np.median(v)) for p, v in shares.items()},
+        {p: float(np.min(v)) for p, v in shares.items()},
+        float(np.mean([bool(r.reprompt) for r in trials])),
+        float(np.median(times)) if times else None)
+
+
+def perception_table(summary: PerceptionSummary) -> str:
+    """A Markdown table of a :class:`PerceptionSummary`: a line per part."""
+    lines = ["| part | mean label accuracy | median | worst |", "|---|---|---|---|"]
+    lines += [f"| {p} | {summary.mean_accuracy[p]:.3f} | {summary.median_accuracy[p]:.3f} | "
+              f"{summary.worst_accuracy[p]:.3f} |" for p in summary.mean_accuracy]
+    time_s = _num(summary.median_perceive_s, fmt=".2f")
+    return "\n".join([*lines, "", f"Trials needing re-prompting (a part missing or overlapping "
+                      f"another): {summary.reprompt_rate:.3f} of {summary.trials}; median "
+                      f"perception time of a scene {time_s} s."])

@@ -24,7 +24,7 @@ import numpy as np
 from partwarp.bench.checks import check
 from partwarp.bench.config import ORACLE, UNAVAILABLE, TrialResult, stream_key
 from partwarp.bench.lessons import Bench
-from partwarp.bench.observe import observe_scene
+from partwarp.bench.observe import Seen, observe_scene
 from partwarp.bench.oracle import oracle_placement
 from partwarp.bench.success import Outcome
 from partwarp.objects import get_family
@@ -107,14 +107,24 @@ def run_trial_details(bench: Bench, index: int, world: World,
     rng = np.random.default_rng([config.seed, index])
     child, parent = draw_pair(task, bench.test_objects, config.test_dist, rng)
     scene = sample_scene(child, parent, rng, config.pose_mode)
-    start = time.perf_counter()
-    child_seen, parent_seen = observe_scene(world, scene, config, rng)
-    observe_s = time.perf_counter() - start
     lesson = bench.lesson(index)
+    start = time.perf_counter()
+    frames_to = None if bench.frames_to is None else bench.frames_to / f"trial_{index:05d}"
+    unseen: ValueError | None = None
+    try:
+        seen = observe_scene(world, scene, config, rng, lesson.models, frames_to)
+    except ValueError as exc:  # perception found no object: the methods' rows fail with it
+        unseen, seen = exc, Seen(Observation({}), Observation({}))
+    child_seen, parent_seen = seen.child, seen.parent
+    observe_s = time.perf_counter() - start
+    labels = None if seen.score is None else dict(seen.score.accuracy)
+    reprompt = None if seen.score is None else seen.score.needs_reprompt
     missing = task.missing(child, parent)
     details = {}
     for row in rows:
         timings: dict[str, float] = {"observe_s": observe_s}
+        if seen.perceive_s is not None:
+            timings["perceive_s"] = seen.perceive_s
         moved = placement = outcome = None
         try:
             start = time.perf_counter()
@@ -123,6 +133,8 @@ def run_trial_details(bench: Bench, index: int, world: World,
                     raise _Unavailable(f"no expert placement: the test objects lack "
                                        f"{', '.join(missing)}")
                 placement = oracle_placement(world, task, scene)
+            elif unseen is not None:
+                raise unseen
             else:
                 moved = transfer(lesson.skills[row], child_seen, parent_seen,
                                  rng=np.random.default_rng([config.seed, index, stream_key(row)]),
@@ -136,7 +148,8 @@ def run_trial_details(bench: Bench, index: int, world: World,
             result = TrialResult(trial=index, method=row, success=False,
                                  failure=UNAVAILABLE if isinstance(exc, _Unavailable) else "error",
                                  error=_describe(exc), timings=timings, child=dict(child.params),
-                                 parent=dict(parent.params), demo=lesson.index)
+                                 parent=dict(parent.params), demo=lesson.index, labels=labels,
+                                 reprompt=reprompt)
         else:
             result = TrialResult(
                 trial=index, method=row, success=outcome.success, failure=outcome.failure,
@@ -146,7 +159,7 @@ def run_trial_details(bench: Bench, index: int, world: World,
                 confidence=None if moved is None else moved.confidence,
                 paper_failure=outcome.paper_failure,
                 settled_m=None if moved is None else moved.settled_m, demo=lesson.index,
-                poured=outcome.poured, spilled=outcome.spilled,
+                poured=outcome.poured, spilled=outcome.spilled, labels=labels, reprompt=reprompt,
                 offset_m=task.offset(child, placement @ scene.child_pose, parent,
                                      scene.parent_pose) if not missing else None)
         details[row] = RowDetails(result, placement, moved, outcome)

@@ -19,8 +19,9 @@ from partwarp.cli.options import (
     per_category,
     positive_number,
 )
-from partwarp.conventions import check_writable
+from partwarp.conventions import OutputExistsError, check_writable
 from partwarp.objects.base import PartObject
+from partwarp.perception import SEGMENTATIONS
 
 if TYPE_CHECKING:
     from partwarp.bench import BenchConfig, TrialResult
@@ -74,6 +75,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="do not give the methods the cameras' positions (no free-space "
                              "term in the fits)")
     parser.add_argument("--no-oracle", action="store_true", help="skip the expert's row")
+    parser.add_argument("--segmentation", choices=SEGMENTATIONS, default="truth",
+                        help="part labels from the simulator (truth, default) or perceived from "
+                        "the rendered RGB-D frames alone: by the category models or by prompts "
+                        "clicked on one camera's image (docs/perception.md)")
+    parser.add_argument("--save-frames", type=Path, metavar="DIR",
+                        help="save every scene's rendered RGB-D frames in DIR (the frames "
+                        "format: DIR/demo_DD, DIR/trial_TTTTT)")
     parser.add_argument("--out", type=Path, help="per-trial results (JSON lines); an existing "
                         "file of the same run is resumed")
     parser.add_argument("--json", type=Path, help="write the summary as JSON")
@@ -101,6 +109,11 @@ def check_files(args: argparse.Namespace, config: BenchConfig) -> None:
     for path in (args.json, args.report):
         if path is not None:
             check_output(path, args.force)
+    if args.save_frames is not None:
+        check_writable(args.save_frames, folder=True)
+        if args.save_frames.exists() and any(args.save_frames.iterdir()) and not args.force:
+            raise OutputExistsError(f"{args.save_frames} is not empty; pass --force to write "
+                                    "frames into it")
     if args.out is not None and args.out.exists():
         _say(args, _resuming(args.out, config))
 
@@ -110,6 +123,7 @@ def run_bench(args: argparse.Namespace, config: BenchConfig, backend: Backend
     """The run ``args`` asks for (``config``, checked with :func:`check_files`): load the
     objects, learn the lessons, run the trials on ``backend``, print and write the summary."""
     from partwarp.bench import prepare, run_benchmark, summarize, summary_table
+    from partwarp.bench.summary import summarize_perception
     from partwarp.cache import ModelCache
     from partwarp.objects.convex import progress_shown
 
@@ -120,7 +134,8 @@ def run_bench(args: argparse.Namespace, config: BenchConfig, backend: Backend
     # lessons learned in a pool would print over each other: their models train quietly
     serial = args.workers == 1 or config.demos == 1
     bench = prepare(config, train, test, workers=args.workers, progress=not args.quiet,
-                    trainer=ModelCache(progress=serial and not args.quiet).train)
+                    trainer=ModelCache(progress=serial and not args.quiet).train,
+                    frames_to=args.save_frames)
     results = run_benchmark(bench, args.out, progress=not args.quiet, backend=backend)
     summaries = summarize(results, config.rows)
     decisions = {lesson.index: lesson.decisions() for lesson in bench.lessons}
@@ -129,6 +144,7 @@ def run_bench(args: argparse.Namespace, config: BenchConfig, backend: Backend
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({
             "config": config.to_dict(), "summary": [asdict(s) for s in summaries],
+            **({"perception": asdict(p)} if (p := summarize_perception(results)) else {}),
             "demonstrations": [{"index": d, "seed": list(bench.lessons[d].seed),
                                 "skills": said} for d, said in decisions.items()]},
             indent=2) + "\n")
@@ -157,6 +173,7 @@ def config_of(args: argparse.Namespace) -> BenchConfig:
         args.seed, args.test_dist, args.train_dist, args.pose, args.n_train,
         resolution=(int(width), int(height)), depth_noise_m=args.depth_noise, drop=args.drop,
         viewpoints=not args.no_viewpoints, oracle=not args.no_oracle,
+        segmentation=args.segmentation,
         objects={f"{k}/{side}": _source(v, ups.get(k), scales.get(k))
                  for side, specs in (("train", args.train_objects), ("test", args.test_objects))
                  for k, v in (_split(s) for s in specs)}, demos=args.demos)

@@ -9,4 +9,8 @@
 
 from partwarp.perception.frames import Frame, FramesError, load_frames, save_frames
 
-__all__ = ["Frame", "FramesError", "load_frames", "save_frames"]
+SEGMENTATIONS = ("truth", "models", "prompts")
+"""Where a benchmark's part labels come from: the simulator's (``truth``), or perceived from
+the RGB-D frames by the category's models or by prompts on one image."""
+
+__all__ = ["SEGMENTATIONS", "Frame", "FramesError", "load_frames", "save_frames"]

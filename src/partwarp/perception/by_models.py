@@ -81,17 +81,20 @@ def _nearest_part(points: np.ndarray, parts: Mapping[str, np.ndarray], names: Se
 
 
 def match_categories(clouds: Sequence[np.ndarray], models: Mapping[str, CategoryModel],
-                     viewpoints: np.ndarray, *, mode: Mode = "upright", rng: RandomLike = 0
-                     ) -> dict[str, tuple[int, Fit]]:
+                     viewpoints: np.ndarray, *, modes: Mapping[str, Mode] | None = None,
+                     rng: RandomLike = 0) -> dict[str, tuple[int, Fit]]:
     """Object name -> index of the cloud its model fits best, one cloud each, and that fit of
-    its whole-object model. ValueError if a model fits no cloud within ``MAX_FIT_MM`` or there
+    its whole-object model (object name -> pose mode in ``modes``, default upright).
+    ValueError if a model fits no cloud within ``MAX_FIT_MM`` or there
     are fewer clouds than models."""
     rng = as_generator(rng)
     if len(clouds) < len(models):
         raise ValueError(f"{len(models)} objects ({', '.join(models)}) were asked for but "
                          f"{len(clouds)} were found on the table")
-    fits = [[fit_shape(model.whole, cloud, mode=mode, rng=rng, viewpoints=viewpoints)
-             for cloud in clouds] for model in models.values()]
+    modes = modes or {}
+    fits = [[fit_shape(model.whole, cloud, mode=modes.get(name, "upright"), rng=rng,
+                       viewpoints=viewpoints) for cloud in clouds]
+            for name, model in models.items()]
     cost = np.array([[fit.chamfer_m for fit in row] for row in fits])
     rows, cols = linear_sum_assignment(cost)
     for row, col in zip(rows, cols, strict=True):

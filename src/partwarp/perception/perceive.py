@@ -54,19 +54,22 @@ class Perception:
 
 
 def perceive(frames: list[Frame], models: Mapping[str, CategoryModel], *,
-             mode: Mode = "upright", rng: RandomLike = 0) -> Perception:
+             modes: Mapping[str, Mode] | None = None, rng: RandomLike = 0) -> Perception:
     """Find the objects named by ``models`` (object name -> its category's model) in
-    ``frames`` and label their parts by the models. ``mode``: how the objects may stand."""
+    ``frames`` and label their parts by the models. ``modes``: object name -> how it may
+    stand (default upright)."""
     start = time.perf_counter()
     rng = as_generator(rng)
+    modes = {n: (modes or {}).get(n, "upright") for n in models}
     viewpoints = np.array([f.position for f in frames])
     found = objects_on_table(fuse_frames(frames), rng)
-    match = match_categories([o.points for o in found], models, viewpoints, mode=mode, rng=rng)
+    match = match_categories([o.points for o in found], models, viewpoints, modes=modes,
+                             rng=rng)
     objects = {}
     for name, model in models.items():
         index, whole = match[name]
         cloud = found[index]
-        labels = label_by_models(model, cloud.points, viewpoints, mode=mode, rng=rng,
+        labels = label_by_models(model, cloud.points, viewpoints, mode=modes[name], rng=rng,
                                  whole=whole)
         objects[name] = PerceivedObject(cloud, labels.labels, labels.part_names)
     return Perception(objects, viewpoints, time.perf_counter() - start)
