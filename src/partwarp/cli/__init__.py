@@ -11,7 +11,7 @@ from partwarp.conventions import OutputExistsError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from partwarp.cli import bench, demo, models, objects, skill, sweep
+    from partwarp.cli import bench, demo, models, objects, perceive, skill, sweep
     from partwarp.cli.options import Parser
 
     parser = Parser(
@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_parser(groups)
     sweep.add_parser(groups)
     skill.add_parser(groups)
+    perceive.add_parser(groups)
     demo.add_parser(groups)
     return parser
 

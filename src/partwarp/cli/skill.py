@@ -60,6 +60,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                       "the skill's, e.g. body=body,spout=spout,handle=handle for a watering can "
                       "and a teapot skill (learned parts left out take no part)")
     _add_camera_option(move, "the clouds")
+    move.add_argument("--cameras-from", type=Path, metavar="FRAMES",
+                      help="the cameras' positions from the frames folder the clouds were "
+                      "perceived in ('partwarp perceive'), instead of --camera")
     add_seed_option(move, "the fits")
     move.add_argument("--out", type=Path, required=True, help="placement JSON")
     move.add_argument("--force", action="store_true", help="overwrite an existing file")
@@ -123,7 +126,8 @@ def _load_demo(args: argparse.Namespace):
     return load_rndf(args.demo, args.child_category, args.parent_category)
 
 
-def _load_model(folder: Path, category: str):
+def load_model(folder: Path, category: str):
+    """The ``category`` model of a models folder (``folder/category``), or a clear error."""
     from partwarp.category import CategoryModel
 
     path = folder / category
@@ -140,8 +144,8 @@ def _learn(args: argparse.Namespace) -> int:
     demo = _load_demo(args)
     if args.camera:
         demo = dataclasses.replace(demo, viewpoints=tuple(_camera(t) for t in args.camera))
-    child = _load_model(args.models, demo.child_category)
-    parent = _load_model(args.models, demo.parent_category)
+    child = load_model(args.models, demo.child_category)
+    parent = load_model(args.models, demo.parent_category)
     skill = learn_skill(demo, child, parent, method=args.method, rng=args.seed)
     skill = _with_info(skill, {"models": str(args.models.resolve()), "demo": str(args.demo)})
     skill.save(args.out)
@@ -184,12 +188,18 @@ def _transfer(args: argparse.Namespace) -> int:
     check_output(args.out, args.force)
     part_map = None if args.part_map is None else PartMap.parse(args.part_map)
     views = np.array([_camera(text) for text in args.camera]).reshape(-1, 3)
+    if args.cameras_from is not None:
+        from partwarp.perception import load_frames
+
+        if args.camera:
+            raise ValueError("give the cameras by --camera or by --cameras-from, not both")
+        views = np.array([frame.position for frame in load_frames(args.cameras_from)])
     meta, _ = read_npz(args.skill, FORMAT_NAME, FORMAT_VERSION, error=SkillFileError)
     folder = args.models or Path(meta.get("info", {}).get("models", ""))
     if not str(folder):
         raise ValueError(f"{args.skill} does not say where its models are: pass --models")
-    skill = Skill.load(args.skill, _load_model(folder, meta["child_category"]),
-                       _load_model(folder, meta["parent_category"]))
+    skill = Skill.load(args.skill, load_model(folder, meta["child_category"]),
+                       load_model(folder, meta["parent_category"]))
     result = transfer(skill, Observation(_read_clouds(args.child, "child"), views),
                       Observation(_read_clouds(args.parent, "parent"), views), rng=args.seed,
                       part_map=part_map)
