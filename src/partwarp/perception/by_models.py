@@ -15,15 +15,22 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 from partwarp.category import CategoryModel, fit_object
 from partwarp.conventions import Mode, RandomLike, as_generator
 from partwarp.observation import Observation
-from partwarp.warp import Fit, fit_shape
+from partwarp.warp import Fit, FitOptions, fit_shape
 
 REFIT_ROUNDS = 2  # part-model refits after the whole-object labels (measured: docs/perception.md)
 SETTLED = 0.005  # a refit that changes fewer labels than this share ends the rounds
 MAX_FIT_MM = 10.0  # a category whose best fit is farther than this from every cluster fits none
+TURN_STEP_DEG = 15.0  # turns of the small parts tried about the main part's axis
+SLIDES = np.linspace(-0.4, 0.4, 17)  # slides along it, in the main part's heights
+SMALL_PART_M = 0.005  # observed points this near the main part's fit are the main part's
+EXPLAINED_M = 0.015  # an observed point this far from a reconstruction costs no more
+# fits on fewer points than the skills' (500): labels as good, in half the time (docs/perception.md)
+FIT = FitOptions(max_points=250, visible_points=250)
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,25 +53,69 @@ def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.nda
                     mode: Mode = "upright", rng: RandomLike = 0, rounds: int = REFIT_ROUNDS,
                     whole: Fit | None = None) -> ModelLabels:
     """Part labels for ``points`` (n, 3), one object's unlabelled cloud, seen from
-    ``viewpoints`` (k, 3), by ``model``'s whole-object fit (``whole`` if already made) and then
-    ``rounds`` part refits."""
+    ``viewpoints`` (k, 3): ``model``'s whole-object fit (``whole`` if already made) labels the
+    points; the main part's model, fitted to its points, says which points it leaves
+    unexplained; the small parts of the whole-object fit are moved to explain those
+    (:func:`_place_small_parts`); then ``rounds`` refits of every part relabel the points."""
     rng = as_generator(rng)
     if whole is None:
-        whole = fit_shape(model.whole, points, mode=mode, rng=rng, viewpoints=viewpoints)
-    reconstructed = whole.points(model.whole)
-    labels = model.whole_parts[cKDTree(reconstructed).query(points)[1]].astype(np.int64)
+        whole = fit_shape(model.whole, points, mode=mode, rng=rng, viewpoints=viewpoints,
+                          options=FIT)
+    reconstructed, parts = whole.points(model.whole), model.whole_parts
+    labels = parts[cKDTree(reconstructed).query(points)[1]].astype(np.int64)
+    main = int(np.bincount(parts).argmax())
+    if (parts != main).any() and (labels == main).sum() >= FIT.min_points:
+        shape = model.parts[model.part_names[main]]
+        main_fit = fit_shape(shape, points[labels == main], mode=mode, rng=rng,
+                             viewpoints=viewpoints, options=FIT)
+        main_points = main_fit.points(shape)
+        small = _place_small_parts(main_points, reconstructed[parts != main],
+                                   whole.pose[:3, 2], points)
+        both = np.concatenate([main_points, small])
+        both_parts = np.concatenate([np.full(len(main_points), main), parts[parts != main]])
+        labels = both_parts[cKDTree(both).query(points)[1]].astype(np.int64)
     done = 0
     while done < rounds:
         done += 1
         names = model.part_names
         seen = Observation({n: points[labels == i] for i, n in enumerate(names)}, viewpoints)
-        parts = fit_object(model, seen, mode=mode, variant="parts", rng=rng).part_points(model)
-        relabelled = _nearest_part(points, parts, names, labels)
+        fitted = fit_object(model, seen, mode=mode, variant="parts", rng=rng,
+                            options=FIT).part_points(model)
+        relabelled = _nearest_part(points, fitted, names, labels)
         changed = float(np.mean(relabelled != labels))
         labels = relabelled
         if changed < SETTLED:
             break
     return ModelLabels(labels, model.part_names, whole.chamfer_m, done)
+
+
+def _place_small_parts(main: np.ndarray, small: np.ndarray, up: np.ndarray,
+                       points: np.ndarray) -> np.ndarray:
+    """The small parts' reconstructed points ``small`` (a handle, a peg, a spout) turned about
+    the main part's axis (``up`` through the centroid of ``main``, the main part's
+    reconstruction) and slid along it to where they best explain the ``points`` that the main
+    part leaves unexplained. A whole-object fit's robust loss lets the few dozen points of a
+    small part go unexplained, so it leaves the part where its prior puts it: on a new object
+    often beside the true one, with no point in common for the part refits to start from."""
+    centre = main.mean(0)
+    height = np.ptp((main - centre) @ up)
+    near_main = cKDTree(main).query(points)[0]
+    unexplained = near_main > SMALL_PART_M
+    if not unexplained.any():
+        return small
+    left, cap = points[unexplained], np.minimum(near_main[unexplained], EXPLAINED_M)
+    seen = cKDTree(points)
+    best, best_cost = small, np.inf
+    for angle in np.radians(np.arange(0.0, 360.0, TURN_STEP_DEG)):
+        turned = (small - centre) @ Rotation.from_rotvec(angle * up).as_matrix().T + centre
+        for slide in SLIDES * height:
+            moved = turned + slide * up
+            # the points left explained, and the moved part itself on seen surface
+            cost = (np.minimum(cKDTree(moved).query(left)[0], cap).mean()
+                    + np.minimum(seen.query(moved)[0], EXPLAINED_M).mean())
+            if cost < best_cost - 1e-12:
+                best, best_cost = moved, cost
+    return best
 
 
 def _nearest_part(points: np.ndarray, parts: Mapping[str, np.ndarray], names: Sequence[str],
@@ -93,7 +144,7 @@ def match_categories(clouds: Sequence[np.ndarray], models: Mapping[str, Category
                          f"{len(clouds)} were found on the table")
     modes = modes or {}
     fits = [[fit_shape(model.whole, cloud, mode=modes.get(name, "upright"), rng=rng,
-                       viewpoints=viewpoints) for cloud in clouds]
+                       viewpoints=viewpoints, options=FIT) for cloud in clouds]
             for name, model in models.items()]
     cost = np.array([[fit.chamfer_m for fit in row] for row in fits])
     rows, cols = linear_sum_assignment(cost)

@@ -26,6 +26,7 @@ MIN_PLANE_SHARE = 0.05  # a support plane holds at least this share of the point
 CLUSTER_GAP_M = 0.01  # points closer than this belong to one object
 MIN_OBJECT_POINTS = 50  # smaller clusters are noise or fragments, not objects
 RANSAC_ITERATIONS = 200
+RANSAC_SAMPLE = 4000  # points that score the planes drawn (all points judge the winner)
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,9 +97,10 @@ def find_table(points: np.ndarray, rng: RandomLike = 0, *,
 
 def _ransac_horizontal(points: np.ndarray, rng: np.random.Generator, margin_m: float
                        ) -> tuple[Plane | None, np.ndarray]:
-    best, best_inliers = None, np.zeros(len(points), dtype=bool)
-    triples = rng.integers(len(points), size=(RANSAC_ITERATIONS, 3))
-    for a, b, c in points[triples]:
+    best, most = None, 0
+    sample = points[rng.integers(len(points), size=min(len(points), RANSAC_SAMPLE))]
+    triples = rng.integers(len(sample), size=(RANSAC_ITERATIONS, 3))
+    for a, b, c in sample[triples]:
         normal = np.cross(b - a, c - a)
         norm = np.linalg.norm(normal)
         if norm < 1e-12:
@@ -106,17 +108,21 @@ def _ransac_horizontal(points: np.ndarray, rng: np.random.Generator, margin_m: f
         normal = normal / norm * np.sign(normal[2] or 1.0)
         if normal[2] < HORIZONTAL_COS:
             continue
-        inliers = np.abs(points @ normal - normal @ a) < margin_m
-        if inliers.sum() > best_inliers.sum():
-            best, best_inliers = Plane(normal, float(normal @ a)), inliers
+        count = int(np.count_nonzero(np.abs(sample @ normal - normal @ a) < margin_m))
+        if count > most:
+            best, most = Plane(normal, float(normal @ a)), count
     if best is None:
-        return None, best_inliers
-    # least squares on the inliers: the plane the sampled triple only approximated
-    inlier_points = points[best_inliers]
-    centre = inlier_points.mean(0)
-    normal = np.linalg.svd(inlier_points - centre, full_matrices=False)[2][2]
-    normal *= np.sign(normal[2])
-    plane = Plane(normal, float(normal @ centre))
+        return None, np.zeros(len(points), dtype=bool)
+    # least squares on the inliers, twice, the second time on a tighter band: the plane the
+    # sampled triple only approximated, without the bases of objects standing on it
+    plane, inliers = best, np.abs(best.height(points)) < margin_m
+    for band in (margin_m, margin_m / 3):
+        inlier_points = points[inliers]
+        centre = inlier_points.mean(0)
+        normal = np.linalg.svd(inlier_points - centre, full_matrices=False)[2][2]
+        normal *= np.sign(normal[2])
+        plane = Plane(normal, float(normal @ centre))
+        inliers = np.abs(plane.height(points)) < band
     return plane, np.abs(plane.height(points)) < margin_m
 
 
