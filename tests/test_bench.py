@@ -19,6 +19,7 @@ from partwarp.bench import (
     run_trial,
     summarize,
 )
+from partwarp.bench.summary import summarize_perception
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.sim.cameras import rndf_cameras
@@ -115,6 +116,8 @@ def test_a_few_trial_smoke_run_writes_resumable_results(bench, smoke):
     assert all(r.error is None for r in results), [r.error for r in results]
     assert all(r.success for r in results if r.method == "oracle")
     assert all(r.timings["transfer_s"] > 0 for r in results)
+    assert all(r.labels is None and r.reprompt is None for r in results)  # the truth's labels
+    assert summarize_perception(results) is None
     assert json.loads(out.read_text().splitlines()[0])["config"]["task"] == config.task
     # a second run finds every trial done and adds nothing
     assert run_benchmark(bench, out, progress=False) == results

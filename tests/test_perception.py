@@ -10,8 +10,8 @@ import pytest
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.perception import Frame, FramesError, load_frames, save_frames
-from partwarp.perception.by_models import label_by_models, match_categories
-from partwarp.perception.perceive import _true_labels, perceive, score
+from partwarp.perception.by_models import label_by_models, match_categories, place_small_parts
+from partwarp.perception.perceive import perceive, score, true_labels
 from partwarp.perception.scene import find_table, fuse_frames, objects_on_table
 from partwarp.sim.cameras import render_frame, rndf_cameras
 from partwarp.sim.world import TABLE_Z, World
@@ -106,7 +106,7 @@ def test_the_table_is_removed_and_each_object_is_one_cluster(frames):
     found = objects_on_table(scene)
     assert len(found) == 2
     for obj in found:
-        truth = _true_labels(obj, frames)
+        truth = true_labels(obj, frames)
         owner = truth[0].split("/")[0]
         assert np.mean([t.startswith(owner + "/") for t in truth]) == 1.0  # nothing else
         # and nearly all of that object (its lowest 3 mm went with the table)
@@ -133,14 +133,31 @@ def test_the_models_name_the_objects_and_label_their_parts(frames, models):
     assert len(found.observation("child").viewpoints) == 4
 
 
-def test_a_refit_labels_better_than_the_whole_object_fit_alone(frames, models):
+def test_refits_label_the_handle_better_than_the_whole_object_fit_alone(frames, models):
     mug = next(o for o in objects_on_table(fuse_frames(frames))
-               if _true_labels(o, frames)[0].startswith("child/"))
-    handle = _true_labels(mug, frames) == "child/handle"
+               if true_labels(o, frames)[0].startswith("child/"))
+    handle = true_labels(mug, frames) == "child/handle"
     views = np.array([f.position for f in frames])
     shares = [np.mean(label_by_models(models["mug"], mug.points, views, rounds=r)
                       .labels[handle] == 1) for r in (0, 2)]
     assert shares[1] >= shares[0] and shares[1] > 0.95, shares
+
+
+def test_a_small_part_is_moved_to_the_points_the_main_part_leaves():
+    rng = np.random.default_rng(0)
+    angle, height = rng.uniform(0, 2 * np.pi, 3000), rng.uniform(0, 0.1, 3000)
+    cup = np.column_stack([0.04 * np.cos(angle), 0.04 * np.sin(angle), height])
+    handle = rng.normal(0, 0.004, (200, 3)) + [0.055, 0.0, 0.05]
+    up = np.array([0.0, 0.0, 1.0])
+    # seen: the handle 100 degrees round the cup and 2 cm lower than the fit put it
+    turn = np.array([[np.cos(1.745), -np.sin(1.745), 0], [np.sin(1.745), np.cos(1.745), 0],
+                     [0, 0, 1]])
+    seen = np.concatenate([cup, handle @ turn.T - [0, 0, 0.02]])
+    placed = place_small_parts(cup, handle, up, seen)
+    assert np.linalg.norm(placed.mean(0) - (handle @ turn.T - [0, 0, 0.02]).mean(0)) < 0.008
+    # a small part already where the points are stays
+    kept = place_small_parts(cup, handle, up, np.concatenate([cup, handle]))
+    assert np.linalg.norm(kept.mean(0) - handle.mean(0)) < 1e-6
 
 
 def test_a_model_that_fits_nothing_on_the_table_is_refused(models):

@@ -77,13 +77,15 @@ def check_output(out: Path, force: bool) -> None:
 def run_demo(task: str = "mug-on-rack", *, n: int = 5, out: str | Path = "partwarp-demo",
              seed: int = 0, force: bool = False, progress: bool = True, n_train: int = 5,
              cache_dir: str | Path | None = None, command: str | None = None,
-             **train_options: Any) -> DemoResult:
+             segmentation: str = "truth", **train_options: Any) -> DemoResult:
     """Run the demo (module docstring) and write its report into ``out``.
 
     ``n``: test trials; ``n_train`` / ``train_options``: training objects per category and
     options for :func:`partwarp.category.train_category` (smaller models for quick runs);
     ``cache_dir``: where models are cached (default ``cache_root() / "models"``);
-    ``command``: the command line, for the report. Arguments are checked before any work.
+    ``command``: the command line, for the report; ``segmentation``: where the clouds' part
+    labels come from (``BenchConfig.segmentation``; perceived labels are shown next to the
+    true ones). Arguments are checked before any work.
     """
     get_task(task)
     if n < 1:
@@ -101,7 +103,8 @@ def run_demo(task: str = "mug-on-rack", *, n: int = 5, out: str | Path = "partwa
     from partwarp.sim.world import World
     from partwarp.viz.report import save_overview_png, write_report_html
 
-    config = BenchConfig(task, METHODS, n, seed, "wide", n_train=n_train)
+    config = BenchConfig(task, METHODS, n, seed, "wide", n_train=n_train,
+                         segmentation=segmentation)
     cache = ModelCache(Path(cache_dir) if cache_dir is not None else None, progress)
     start = time.perf_counter()
     bench = prepare(config, trainer=cache.train, **train_options)

@@ -9,6 +9,7 @@ camera, as a user would click), scored against the truth.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ from partwarp.bench.config import BenchConfig
 from partwarp.category import CategoryModel
 from partwarp.observation import Observation
 from partwarp.perception import Frame, save_frames
-from partwarp.perception.perceive import Perception, Score, perceive, score
+from partwarp.perception.perceive import Perception, Score, perceive, score, true_clouds
 from partwarp.sim.cameras import observe, render_frame, rndf_cameras
 from partwarp.sim.world import World
 from partwarp.tasks import Scene
@@ -30,12 +31,14 @@ ROLES = ("child", "parent")
 @dataclass(frozen=True, eq=False)
 class Seen:
     """The child and the parent as the methods get them; with perception, its ``score``
-    against the truth and the seconds it took."""
+    against the truth, the seconds it took, and ``truth``: the same points of the child and
+    of the parent grouped by their true parts (:func:`partwarp.perception.perceive.true_clouds`)."""
 
     child: Observation
     parent: Observation
     score: Score | None = None
     perceive_s: float | None = None
+    truth: tuple[Observation, Observation] | None = None
 
 
 def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.random.Generator,
@@ -49,7 +52,7 @@ def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.rando
     bodies = {"child": world.spawn(scene.child, scene.child_pose, fixed=True),
               "parent": world.spawn(scene.parent, scene.parent_pose, fixed=True)}
     cameras = rndf_cameras(config.resolution)
-    seen, frames = None, None
+    frames = None
     if frames_to is not None or config.segmentation != "truth":
         frames = [_noisy(render_frame(world, c, bodies, f"cam{i}"), config, rng)
                   for i, c in enumerate(cameras)]
@@ -61,12 +64,13 @@ def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.rando
         seen = Seen(child, parent)
     else:
         perception = _perceive(frames, scene, config, rng, models)
-        found = score(perception, frames)
-        seen = Seen(perception.observation("child"), perception.observation("parent"), found,
-                    perception.seconds)
+        truth = true_clouds(perception, frames)
+        seen = Seen(perception.observation("child"), perception.observation("parent"),
+                    score(perception, frames), perception.seconds,
+                    (truth["child"], truth["parent"]))
     if not config.viewpoints:
-        return Seen(seen.child.without_viewpoints(), seen.parent.without_viewpoints(),
-                    seen.score, seen.perceive_s)
+        return dataclasses.replace(seen, child=seen.child.without_viewpoints(),
+                                   parent=seen.parent.without_viewpoints())
     return seen
 
 

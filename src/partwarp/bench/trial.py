@@ -78,13 +78,15 @@ class RowDetails:
 @dataclass(frozen=True, eq=False)
 class TrialDetails:
     """Everything one trial made: its scene, what every method saw of the child and the parent
-    at their start poses, and row name -> :class:`RowDetails`."""
+    at their start poses, row name -> :class:`RowDetails`, and with perception the seen
+    points of the child and the parent by their true parts (:attr:`Seen.truth`)."""
 
     index: int
     scene: Scene
     child_seen: Observation
     parent_seen: Observation
     rows: dict[str, RowDetails]
+    truth_seen: tuple[Observation, Observation] | None = None
 
     @property
     def results(self) -> list[TrialResult]:
@@ -163,7 +165,7 @@ def run_trial_details(bench: Bench, index: int, world: World,
                 offset_m=task.offset(child, placement @ scene.child_pose, parent,
                                      scene.parent_pose) if not missing else None)
         details[row] = RowDetails(result, placement, moved, outcome)
-    return TrialDetails(index, scene, child_seen, parent_seen, details)
+    return TrialDetails(index, scene, child_seen, parent_seen, details, seen.truth)
 
 
 class _Unavailable(Exception):

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from partwarp.cli.options import add_seed_option
+from partwarp.perception import SEGMENTATIONS
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
@@ -20,6 +21,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=Path("partwarp-demo"),
                         help="report folder (default partwarp-demo)")
     add_seed_option(parser, "the training and test objects, the scenes and the fits")
+    parser.add_argument("--segmentation", choices=SEGMENTATIONS, default="truth",
+                        help="part labels from the simulator (default) or perceived from the "
+                        "rendered RGB-D frames (shown next to the true ones in the report)")
     parser.add_argument("--force", action="store_true", help="overwrite a previous report")
     parser.add_argument("--quiet", action="store_true", help="no progress lines or bars")
     parser.set_defaults(func=_demo)
@@ -33,7 +37,8 @@ def _demo(args: argparse.Namespace) -> int:
     if args.n < 1:
         raise ValueError(f"--n must be at least 1, got {args.n}")
     result = run_demo(args.task, n=args.n, out=args.out, seed=args.seed, force=args.force,
-                      progress=not args.quiet, command=command_line())
+                      progress=not args.quiet, command=command_line(),
+                      segmentation=args.segmentation)
     print(short_table(result.summaries))  # the report files hold the full table
     total = sum(result.timings.values())
     print(f"wrote {result.report} and {result.overview} ({total:.0f} s)")

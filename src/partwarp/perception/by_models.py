@@ -16,6 +16,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
+from threadpoolctl import threadpool_limits
 
 from partwarp.category import CategoryModel, fit_object
 from partwarp.conventions import Mode, RandomLike, as_generator
@@ -27,6 +28,7 @@ SETTLED = 0.005  # a refit that changes fewer labels than this share ends the ro
 MAX_FIT_MM = 10.0  # a category whose best fit is farther than this from every cluster fits none
 TURN_STEP_DEG = 15.0  # turns of the small parts tried about the main part's axis
 SLIDES = np.linspace(-0.4, 0.4, 17)  # slides along it, in the main part's heights
+PLACEMENT_POINTS = 200  # points of each side that score a small part's placement
 SMALL_PART_M = 0.005  # observed points this near the main part's fit are the main part's
 EXPLAINED_M = 0.015  # an observed point this far from a reconstruction costs no more
 # fits on fewer points than the skills' (500): labels as good, in half the time (docs/perception.md)
@@ -56,7 +58,7 @@ def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.nda
     ``viewpoints`` (k, 3): ``model``'s whole-object fit (``whole`` if already made) labels the
     points; the main part's model, fitted to its points, says which points it leaves
     unexplained; the small parts of the whole-object fit are moved to explain those
-    (:func:`_place_small_parts`); then ``rounds`` refits of every part relabel the points."""
+    (:func:`place_small_parts`); then ``rounds`` refits of every part relabel the points."""
     rng = as_generator(rng)
     if whole is None:
         whole = fit_shape(model.whole, points, mode=mode, rng=rng, viewpoints=viewpoints,
@@ -69,8 +71,8 @@ def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.nda
         main_fit = fit_shape(shape, points[labels == main], mode=mode, rng=rng,
                              viewpoints=viewpoints, options=FIT)
         main_points = main_fit.points(shape)
-        small = _place_small_parts(main_points, reconstructed[parts != main],
-                                   whole.pose[:3, 2], points)
+        small = place_small_parts(main_points, reconstructed[parts != main],
+                                  whole.pose[:3, 2], points)
         both = np.concatenate([main_points, small])
         both_parts = np.concatenate([np.full(len(main_points), main), parts[parts != main]])
         labels = both_parts[cKDTree(both).query(points)[1]].astype(np.int64)
@@ -89,33 +91,54 @@ def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.nda
     return ModelLabels(labels, model.part_names, whole.chamfer_m, done)
 
 
-def _place_small_parts(main: np.ndarray, small: np.ndarray, up: np.ndarray,
-                       points: np.ndarray) -> np.ndarray:
+def place_small_parts(main: np.ndarray, small: np.ndarray, up: np.ndarray,
+                      points: np.ndarray) -> np.ndarray:
     """The small parts' reconstructed points ``small`` (a handle, a peg, a spout) turned about
     the main part's axis (``up`` through the centroid of ``main``, the main part's
-    reconstruction) and slid along it to where they best explain the ``points`` that the main
-    part leaves unexplained. A whole-object fit's robust loss lets the few dozen points of a
-    small part go unexplained, so it leaves the part where its prior puts it: on a new object
-    often beside the true one, with no point in common for the part refits to start from."""
+    reconstruction) and slid along it, together, to where they best explain the ``points``
+    that the main part leaves unexplained. A whole-object fit's robust loss lets the few dozen
+    points of a small part go unexplained, so it leaves the part where its prior puts it: on a
+    new object often beside the true one, with no point in common for the part refits to start
+    from. Moved together, the small parts keep their layout (a spout opposite a handle), which
+    measured better on teapots than placing each alone."""
     centre = main.mean(0)
-    height = np.ptp((main - centre) @ up)
     near_main = cKDTree(main).query(points)[0]
     unexplained = near_main > SMALL_PART_M
     if not unexplained.any():
         return small
     left, cap = points[unexplained], np.minimum(near_main[unexplained], EXPLAINED_M)
-    seen = cKDTree(points)
-    best, best_cost = small, np.inf
+    # even subsets of both sides score the placements, at a fraction of the cost
+    keep = _even(len(left), PLACEMENT_POINTS)
+    probe = small[_even(len(small), PLACEMENT_POINTS // 2)] - centre
+    slides = SLIDES * np.ptp((main - centre) @ up)
+    with threadpool_limits(limits=1, user_api="blas"):  # small products: threads only contend
+        turn, slide = _search(probe, left[keep], cap[keep], cKDTree(points), centre, up, slides)
+    return (small - centre) @ turn.T + centre + slide * up
+
+
+def _search(probe: np.ndarray, left: np.ndarray, cap: np.ndarray, seen: cKDTree,
+            centre: np.ndarray, up: np.ndarray, slides: np.ndarray) -> tuple[np.ndarray, float]:
+    """The turn (3, 3) and slide (m) of :func:`place_small_parts`."""
+    best_turn, best_slide, best_cost = np.eye(3), 0.0, np.inf
     for angle in np.radians(np.arange(0.0, 360.0, TURN_STEP_DEG)):
-        turned = (small - centre) @ Rotation.from_rotvec(angle * up).as_matrix().T + centre
-        for slide in SLIDES * height:
-            moved = turned + slide * up
-            # the points left explained, and the moved part itself on seen surface
-            cost = (np.minimum(cKDTree(moved).query(left)[0], cap).mean()
-                    + np.minimum(seen.query(moved)[0], EXPLAINED_M).mean())
-            if cost < best_cost - 1e-12:
-                best, best_cost = moved, cost
-    return best
+        turn = Rotation.from_rotvec(angle * up).as_matrix()
+        moved = (probe @ turn.T + centre)[None] + slides[:, None, None] * up  # (slides, k, 3)
+        # the points left explained, and the moved part itself on seen surface
+        flat = moved.reshape(-1, 3)
+        squared = (flat * flat).sum(1)[:, None] + (left * left).sum(1) - 2.0 * flat @ left.T
+        gaps = np.sqrt(np.maximum(squared.reshape(len(slides), -1, len(left)).min(1), 0.0))
+        on_surface = seen.query(flat)[0].reshape(len(slides), -1)
+        cost = (np.minimum(gaps, cap).mean(1)
+                + np.minimum(on_surface, EXPLAINED_M).mean(1))
+        i = int(np.argmin(cost))
+        if cost[i] < best_cost - 1e-12:
+            best_turn, best_slide, best_cost = turn, float(slides[i]), cost[i]
+    return best_turn, best_slide
+
+
+def _even(n: int, k: int) -> np.ndarray:
+    """Indices of at most ``k`` of ``n`` items, evenly spaced."""
+    return np.unique(np.linspace(0, n - 1, min(n, k)).astype(np.int64))
 
 
 def _nearest_part(points: np.ndarray, parts: Mapping[str, np.ndarray], names: Sequence[str],

@@ -22,6 +22,7 @@ from partwarp.perception.scene import ScenePoints, fuse_frames, objects_on_table
 
 MIN_PART_POINTS = 10  # a part with fewer labelled points is missing (as the fits count it)
 OVERLAP = 0.5  # a part whose points are mostly another's overlaps it
+OTHER = "other"  # the true part of points of the table or of another object
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +99,7 @@ def score(perception: Perception, frames: list[Frame]) -> Score:
         raise ValueError("scoring needs frames with truth labels (the simulator's)")
     accuracy, missing, overlapping = {}, [], []
     for name, obj in perception.objects.items():
-        truth = _true_labels(obj.points, frames)
+        truth = true_labels(obj.points, frames)
         for i, part in enumerate(obj.part_names):
             label = f"{name}/{part}"
             true, mine = truth == label, obj.labels == i
@@ -111,7 +112,21 @@ def score(perception: Perception, frames: list[Frame]) -> Score:
     return Score(accuracy, tuple(missing), tuple(overlapping))
 
 
-def _true_labels(points: ScenePoints, frames: list[Frame]) -> np.ndarray:
+def true_clouds(perception: Perception, frames: list[Frame]) -> dict[str, Observation]:
+    """Object name -> the points perception found for it, grouped by their true part (points
+    of anything else, the table or another object, under ``"other"``): what the labels should
+    have been, for showing next to them."""
+    out = {}
+    for name, obj in perception.objects.items():
+        truth = true_labels(obj.points, frames)
+        parts = np.array([t.split("/", 1)[1] if t.startswith(name + "/") else OTHER
+                          for t in truth], dtype=object)
+        out[name] = Observation({p: obj.points.points[parts == p] for p in dict.fromkeys(parts)},
+                                perception.viewpoints)
+    return out
+
+
+def true_labels(points: ScenePoints, frames: list[Frame]) -> np.ndarray:
     """(n,) the true "object/part" of every point ("" for the table or nothing)."""
     out = np.full(len(points), "", dtype=object)
     for f, frame in enumerate(frames):

@@ -59,9 +59,10 @@ class Panel:
     def add_clouds(self, clouds: Mapping[str, np.ndarray], colors: Mapping[str, str] | None,
                    label: str, size: float = 2.0, opacity: float = 1.0,
                    k: int = MAX_POINTS) -> None:
-        """One layer per part, at most ``k`` points each; grey without ``colors``."""
+        """One layer per part, at most ``k`` points each; grey without ``colors`` or for a part
+        they lack (perception's ``other``)."""
         for name, cloud in clouds.items():
-            color = OBSERVED_GREY if colors is None else colors[name]
+            color = OBSERVED_GREY if colors is None else colors.get(name, OBSERVED_GREY)
             self.layers.append(Layer(f"{label}: {name}", color, _subsample(cloud, k), None,
                                       opacity, size))
 
@@ -137,10 +138,18 @@ def trial_panels(bench: Bench, trial: TrialDetails,
                  colors: Mapping[str, str]) -> list[tuple[str, list[Panel]]]:
     """Rows of panels, each with its heading, one column per row of the trial (expert first):
     the observation and each method's fit; the planned placements; where the check left them."""
-    observed = Panel("observed: partial clouds by part")
+    segmentation = bench.config.segmentation
+    observed = Panel("observed: partial clouds by part" if trial.truth_seen is None
+                     else f"perceived ({segmentation}): partial clouds by part")
     observed.add_clouds(trial.child_seen.clouds, colors, "observed child")
     observed.add_clouds(trial.parent_seen.clouds, colors, "observed parent")
-    fits = [observed] + [_fit_panel(bench, trial, m, colors) for m in bench.config.methods]
+    truth = []
+    if trial.truth_seen is not None:  # the same points by their true parts, to compare
+        truth = [Panel("the same points by their true parts")]
+        for side, seen in zip(("child", "parent"), trial.truth_seen, strict=True):
+            truth[0].add_clouds(seen.clouds, colors, f"true {side}")
+    fits = [observed, *truth] + [_fit_panel(bench, trial, m, colors)
+                                 for m in bench.config.methods]
     planned, rested = [], []
     for name, row in expert_first(trial.rows).items():
         plan, rest = _placement_panels(bench, trial, name, row, colors)

@@ -1,0 +1,58 @@
+"""The benchmark run from rendered RGB-D frames alone (``--segmentation``, ``--save-frames``)."""
+
+from __future__ import annotations
+
+import pytest
+
+from partwarp.bench import BenchConfig, prepare, run_trial_details
+from partwarp.bench.report import report_markdown
+from partwarp.bench.summary import summarize_perception
+from partwarp.perception import load_frames
+from partwarp.sim.world import World
+
+pytestmark = pytest.mark.xdist_group("perception-bench")
+
+
+@pytest.fixture(scope="module")
+def perceived(trainer, tmp_path_factory):
+    frames = tmp_path_factory.mktemp("frames")
+    config = BenchConfig("mug-on-rack", ("psw",), trials=2, seed=3, test_dist="train",
+                         segmentation="models", oracle=False)
+    bench = prepare(config, trainer=trainer, frames_to=frames)
+    with World() as world:
+        trials = [run_trial_details(bench, i, world) for i in range(2)]
+    return config, trials, frames
+
+
+def test_trials_run_from_the_frames_and_score_their_labels(perceived):
+    config, trials, _ = perceived
+    for trial in trials:
+        result = trial.results[0]
+        assert result.error is None, result.error
+        assert set(result.labels) == {"child/cup", "child/handle", "parent/trunk",
+                                      "parent/branch"}
+        assert min(result.labels.values()) > 0.9, result.labels
+        assert result.reprompt is False and result.timings["perceive_s"] > 0
+        # the methods got perceived clouds, the report can show the true ones beside them
+        assert set(trial.child_seen.clouds) == {"cup", "handle"}
+        assert trial.truth_seen is not None and "cup" in trial.truth_seen[0].clouds
+    summary = summarize_perception([t.results[0] for t in trials])
+    assert summary is not None and summary.trials == 2 and summary.reprompt_rate == 0.0
+    report = report_markdown(config, [t.results[0] for t in trials], "partwarp bench ...")
+    assert "Perception (models), labels against the truth" in report
+    assert "| child/handle |" in report
+
+
+def test_the_frames_are_saved_for_the_demonstration_and_every_trial(perceived):
+    _, _, frames = perceived
+    assert sorted(p.name for p in frames.iterdir()) == ["demo_00", "trial_00000", "trial_00001"]
+    saved = load_frames(frames / "trial_00001")
+    assert [f.name for f in saved] == ["cam0", "cam1", "cam2", "cam3"]
+    assert saved[0].truth_names[0] == "child/cup"
+
+
+def test_models_segmentation_needs_the_childs_own_category():
+    with pytest.raises(ValueError, match="has no watering_can model"):
+        BenchConfig("watering-can-over-mug", segmentation="models")
+    with pytest.raises(ValueError, match="segmentation must be one of"):
+        BenchConfig("mug-on-rack", segmentation="sam")
