@@ -11,7 +11,9 @@ from partwarp.cli import main
 from partwarp.clouds import save_cloud
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
-from partwarp.sim.world import TABLE_Z
+from partwarp.perception import save_frames
+from partwarp.sim.cameras import render_frame, rndf_cameras
+from partwarp.sim.world import TABLE_Z, World
 from partwarp.skill import Demonstration
 
 pytestmark = pytest.mark.xdist_group("cli-skill")  # one worker sets the module's fixtures up
@@ -67,6 +69,37 @@ def test_a_demonstration_seen_by_cameras_keeps_their_positions(workspace, tmp_pa
         return np.mean(np.concatenate(list(demo.child.values()))[:, 2] < TABLE_Z + 0.001)
 
     assert on_table(seen) < 0.01 < on_table(complete)
+
+
+def test_transfer_from_clouds_perceived_in_rgbd_frames(workspace, tmp_path, capsys):
+    rng = np.random.default_rng(4)
+    mug, rack = get_family("mug").sample("train", rng), get_family("rack").sample("train", rng)
+    mug_pose = make_pose(translation=[0.45, -0.25, TABLE_Z])
+    rack_pose = make_pose(translation=[0.45, 0.12, TABLE_Z])
+    with World() as world:
+        bodies = {"mug": world.spawn(mug, mug_pose, True),
+                  "rack": world.spawn(rack, rack_pose, True)}
+        save_frames(tmp_path / "frames", [render_frame(world, camera, bodies, f"cam{i}")
+                                          for i, camera in enumerate(rndf_cameras())])
+    assert main(["perceive", str(tmp_path / "frames"), "--category", "mug", "--category",
+                 "rack", "--models", str(workspace / "models"), "--out",
+                 str(tmp_path / "clouds")]) == 0
+    assert "wrote" in capsys.readouterr().out
+    out = tmp_path / "placement.json"
+    assert main(["skill", "transfer", str(workspace / "skill.npz"), "--child",
+                 str(tmp_path / "clouds" / "mug.npz"), "--parent",
+                 str(tmp_path / "clouds" / "rack.npz"), "--cameras-from",
+                 str(tmp_path / "frames"), "--out", str(out)]) == 0
+    T = np.array(json.loads(out.read_text())["placement"])
+    # the placed handle opening sits on the peg (objects at their poses in the world)
+    opening = T @ mug_pose @ mug.frames["handle_opening"][:, 3]
+    base, tip = ((rack_pose @ rack.frames[f])[:3, 3] for f in ("peg_base", "peg_tip"))
+    axis = (tip - base) / np.linalg.norm(tip - base)
+    offset = opening[:3] - base
+    assert np.linalg.norm(offset - (offset @ axis) * axis) < 0.02
+    assert main(["perceive", str(tmp_path / "frames"), "--category", "mug", "--models",
+                 str(workspace / "models"), "--out", str(tmp_path / "clouds")]) == 2
+    assert "exists" in capsys.readouterr().err  # nothing perceived before is overwritten
 
 
 @pytest.mark.parametrize(("argv", "message"), [
