@@ -49,7 +49,7 @@ def truth_of(frames, obj: ScenePoints) -> np.ndarray:
 
 
 def run_scene(world: World, family: str, dist: str, seed: int, k: int, resolution, segmenter):
-    """Per-part accuracy and whether the scene needs re-prompting."""
+    """Per-part accuracy, accuracy over all points, whether the scene needs re-prompting."""
     rng = np.random.default_rng([seed, k])
     built = get_family(family).sample(dist, rng)
     world.reset()
@@ -71,46 +71,58 @@ def run_scene(world: World, family: str, dist: str, seed: int, k: int, resolutio
     for i, part in enumerate(masks):
         predicted[labels == i] = names.index(f"{family}/{part}")
     accuracy, reprompt = {}, False
+    overall = float((predicted[truth >= 0] == truth[truth >= 0]).mean())
     for part in parts:
         index = names.index(f"{family}/{part}")
         accuracy[part] = float((predicted[truth == index] == index).mean())
         mine = truth[predicted == index]
         reprompt |= len(mine) < MISSING_POINTS or (mine == index).mean() < 0.5
-    return accuracy, reprompt
+    return accuracy, overall, reprompt
+
+
+def measure(world: World, resolution: tuple[int, int], scenes: int, k: int) -> list[str]:
+    """The Markdown lines of one resolution's table."""
+    segmenter, rows, reprompts, total = RegionGrowing(), [], 0, 0
+    start = time.process_time()
+    for family, dist in CASES:
+        results = [run_scene(world, family, dist, s, k, resolution, segmenter)
+                   for s in range(scenes)]
+        n_re = sum(r for _, _, r in results)
+        reprompts, total = reprompts + n_re, total + len(results)
+        overall = np.array([o for _, o, _ in results])
+        for part in results[0][0]:
+            acc = np.array([a[part] for a, _, _ in results])
+            rows.append(f"| {family} {dist} | {part} | {np.median(acc):.3f} | {acc.mean():.3f} "
+                        f"| {acc.min():.3f} | {(acc >= 0.97).mean():.0%} | "
+                        f"{np.median(overall):.3f} | {n_re}/{len(results)} |")
+            print(rows[-1], flush=True)
+    cpu = time.process_time() - start
+    return [f"## {resolution[0]} x {resolution[1]}", "",
+            "| case | part | median | mean | worst | scenes >= 0.97 | all points, median "
+            "| re-prompt |", "|---|---|---|---|---|---|---|---|", *rows, "",
+            f"Re-prompting needed in {reprompts}/{total} scenes ({reprompts / total:.1%}); "
+            f"CPU {cpu:.0f} s ({cpu / total:.1f} s a scene, rendering included).", ""]
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=20, help="scenes per case")
     ap.add_argument("--k", type=int, default=3, help="prompts per part")
-    ap.add_argument("--resolution", type=int, nargs=2, default=DEFAULT_RESOLUTION)
+    ap.add_argument("--resolution", nargs="+", default=["x".join(map(str, DEFAULT_RESOLUTION))],
+                    help="camera image sizes WxH, one table each (R-NDF's: 640x480)")
     ap.add_argument("--out", type=Path)
     args = ap.parse_args(argv)
-    world, segmenter = World(), RegionGrowing()
-    rows, worst_all, reprompts, total = [], [], 0, 0
-    start = time.process_time()
-    for family, dist in CASES:
-        results = [run_scene(world, family, dist, s, args.k, tuple(args.resolution), segmenter)
-                   for s in range(args.scenes)]
-        n_re = sum(r for _, r in results)
-        reprompts, total = reprompts + n_re, total + len(results)
-        for part in results[0][0]:
-            acc = np.array([a[part] for a, _ in results])
-            worst_all.append(acc.min())
-            rows.append(f"| {family} {dist} | {part} | {np.median(acc):.3f} | {acc.mean():.3f} "
-                        f"| {acc.min():.3f} | {(acc >= 0.97).mean():.0%} | {n_re}/{len(results)} |")
-            print(rows[-1], flush=True)
-    cpu = time.process_time() - start
+    resolutions = [tuple(int(n) for n in r.split("x")) for r in args.resolution]
     lines = header("Parts by prompts: per-point label accuracy", argv) + [
-        f"{args.scenes} scenes per case, one object each at a random yaw, 4 R-NDF cameras at "
-        f"{args.resolution[0]}x{args.resolution[1]}, {args.k} automatic clicks per part on the "
-        "frame showing the smallest part best, the built-in backend (`RegionGrowing`); see the "
-        "script's docstring for the metrics. Re-prompt: scenes where a part came out missing "
-        f"or mostly another part's. CPU {cpu:.0f} s.", "",
-        "| case | part | median | mean | worst | scenes >= 0.97 | re-prompt |",
-        "|---|---|---|---|---|---|---|", *rows, "",
-        f"Re-prompting needed in {reprompts}/{total} scenes ({reprompts / total:.1%}).", ""]
-    print(lines[-2])
+        f"{args.scenes} scenes per case, one object each at a random yaw and spot; the 4 R-NDF "
+        f"cameras; {args.k} automatic clicks per part on the frame showing the smallest part "
+        "best; the built-in backend (`RegionGrowing`, defaults). Accuracy: share of a part's "
+        "true points given its label (per scene; median, mean and worst over scenes); all "
+        "points: the same over all the object's points. Re-prompt: scenes where a part came "
+        "out missing or mostly another part's (the script's docstring).", ""]
+    world = World()
+    for resolution in resolutions:
+        lines += measure(world, (resolution[0], resolution[1]), args.scenes, args.k)
     if args.out:
         write_lines(args.out, lines)
 

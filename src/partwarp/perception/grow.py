@@ -29,7 +29,7 @@ class RegionGrowing:
     the largest colour channel difference (0..1).
     """
 
-    def __init__(self, *, concave: float = 8.0, jump: float = 2.0, color: float = 5.0) -> None:
+    def __init__(self, *, concave: float = 16.0, jump: float = 2.0, color: float = 5.0) -> None:
         if min(concave, jump, color) < 0:
             raise ValueError(f"random walker weights must be >= 0, got concave={concave}, "
                              f"jump={jump}, color={color}")

@@ -59,8 +59,8 @@ class Prompts:
             checked[obj] = {}
             for part, pixels in parts.items():
                 arr = np.asarray(pixels)
-                if arr.size == 0:
-                    arr = arr.reshape(0, 2)
+                if arr.size == 0:  # an empty list is float to numpy; check_prompts refuses it
+                    arr = np.zeros((0, 2), dtype=np.int64)
                 if arr.ndim != 2 or arr.shape[1] != 2 or not np.issubdtype(arr.dtype, np.integer):
                     raise ValueError(f"prompts for {obj}/{part}: need a (k, 2) integer array of "
                                      f"(u, v) pixels, got {arr.dtype} {arr.shape}")
@@ -149,6 +149,20 @@ def object_region(frames: Sequence[Frame], obj: ScenePoints, index: int) -> np.n
     region = np.zeros(h * w, dtype=bool)
     region[obj.pixel[obj.frame == index]] = True
     return region.reshape(h, w)
+
+
+def prompted_object(objects: Sequence[ScenePoints], prompted: int,
+                    prompts_for_object: Mapping[str, np.ndarray], frame: Frame) -> int:
+    """The index of the object in ``objects`` whose pixels in frame ``prompted`` hold most of
+    the prompts (the one the user clicked on); ValueError if the prompts hit none."""
+    width = frame.size[0]
+    flat = np.concatenate([np.asarray(px).reshape(-1, 2) @ [1, width]
+                           for px in prompts_for_object.values()])
+    hits = [int(np.isin(flat, o.pixel[o.frame == prompted]).sum()) for o in objects]
+    if not hits or max(hits) == 0:
+        raise ValueError(f"no prompt of {sorted(prompts_for_object)} falls on an object seen "
+                         f"in frame {frame.name!r}")
+    return int(np.argmax(hits))
 
 
 def carry_labels(frames: Sequence[Frame], obj: ScenePoints, prompted: int,
