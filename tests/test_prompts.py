@@ -28,8 +28,6 @@ from partwarp.perception.prompts import (
 )
 from partwarp.perception.scene import fuse_frames, objects_on_table
 
-pytest.importorskip("pybullet")
-
 PARTS = {"child": ("cup", "handle"), "parent": ("trunk", "branch")}
 # R-NDF's 640 x 480: at the simulator's default 320 x 240 a rack's branch is 3 pixels thick and
 # its junction with the trunk 1-2 pixels, too few for the geometry (benchmarks/results/
@@ -42,6 +40,7 @@ MIN_ACCURACY, MIN_PART_ACCURACY = 0.98, 0.8
 
 @pytest.fixture(scope="module")
 def scene():
+    pytest.importorskip("pybullet", reason="the simulator renders the scene: partwarp[sim]")
     from scipy.spatial.transform import Rotation
 
     from partwarp.geometry import make_pose

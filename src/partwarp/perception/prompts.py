@@ -243,8 +243,8 @@ def click_prompts(frame: Frame, object_name: str, parts: Sequence[str], k: int =
     if k < 1:
         raise ValueError(f"need at least one click per part, got k={k}")
     rng = as_generator(rng)
-    masks = part_masks(frame, object_name, parts)
-    anything = frame.truth is not None and frame.truth >= 0
+    masks = part_masks(frame, object_name, parts)  # refuses a frame without truth
+    anything = np.asarray(frame.truth) >= 0
     clicks = {}
     for part, mask in masks.items():
         if not mask.any():
