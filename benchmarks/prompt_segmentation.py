@@ -60,7 +60,7 @@ def run_scene(world: World, family: str, dist: str, seed: int, k: int, resolutio
               for i, c in enumerate(rndf_cameras(resolution))]
     obj = objects_on_table(fuse_frames(frames))[0]
     parts = list(built.parts)
-    prompted = best_prompt_frame(frames, family, parts)
+    prompted = best_prompt_frame(frames, {family: parts})
     clicks = click_prompts(frames[prompted], family, parts, k, rng)
     masks = segmenter.segment(frames[prompted], clicks,
                               object_region(frames, obj, prompted))

@@ -9,9 +9,11 @@ import pytest
 
 from partwarp.cli import main
 from partwarp.clouds import save_cloud
+from partwarp.fileformat import load_arrays
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.perception import save_frames
+from partwarp.perception.prompts import Prompts, best_prompt_frame, click_prompts, save_prompts
 from partwarp.sim.cameras import render_frame, rndf_cameras
 from partwarp.sim.world import TABLE_Z, World
 from partwarp.skill import Demonstration
@@ -100,6 +102,29 @@ def test_transfer_from_clouds_perceived_in_rgbd_frames(workspace, tmp_path, caps
     assert main(["perceive", str(tmp_path / "frames"), "--category", "mug", "--models",
                  str(workspace / "models"), "--out", str(tmp_path / "clouds")]) == 2
     assert "exists" in capsys.readouterr().err  # nothing perceived before is overwritten
+
+
+def test_perceive_by_clicks_on_one_frame(tmp_path, capsys):
+    rng = np.random.default_rng(4)
+    mug = get_family("mug").sample("train", rng)
+    with World() as world:
+        body = world.spawn(mug, make_pose(translation=[0.45, -0.2, TABLE_Z]), True)
+        frames = [render_frame(world, camera, {"mug": body}, f"cam{i}")
+                  for i, camera in enumerate(rndf_cameras())]
+    save_frames(tmp_path / "frames", frames)
+    best = best_prompt_frame(frames, {"mug": ["cup", "handle"]})
+    clicks = click_prompts(frames[best], "mug", ["cup", "handle"], k=3, rng=0)
+    save_prompts(tmp_path / "prompts.json", Prompts(frames[best].name, {"mug": clicks}))
+    argv = ["perceive", str(tmp_path / "frames"), "--prompts", str(tmp_path / "prompts.json"),
+            "--out", str(tmp_path / "clouds")]
+    assert main(argv) == 0
+    clouds = load_arrays(tmp_path / "clouds" / "mug.npz")
+    assert set(clouds) == {"cup", "handle"} and len(clouds["handle"]) > 20
+    assert "mug.npz" in capsys.readouterr().out
+    far = Prompts(frames[best].name, {"mug": {"cup": np.array([[9999, 5]])}})
+    save_prompts(tmp_path / "far.json", far)
+    assert main([*argv[:3], str(tmp_path / "far.json"), "--out", str(tmp_path / "c2")]) == 2
+    assert "pixel (u=9999, v=5) lies outside frame" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(("argv", "message"), [

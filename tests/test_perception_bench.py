@@ -13,11 +13,11 @@ from partwarp.sim.world import World
 pytestmark = pytest.mark.xdist_group("perception-bench")
 
 
-@pytest.fixture(scope="module")
-def perceived(trainer, tmp_path_factory):
+@pytest.fixture(scope="module", params=["models", "prompts"])
+def perceived(request, trainer, tmp_path_factory):
     frames = tmp_path_factory.mktemp("frames")
     config = BenchConfig("mug-on-rack", ("psw",), trials=2, seed=3, test_dist="train",
-                         segmentation="models", oracle=False)
+                         segmentation=request.param, oracle=False)
     bench = prepare(config, trainer=trainer, frames_to=frames)
     with World() as world:
         trials = [run_trial_details(bench, i, world) for i in range(2)]
@@ -39,7 +39,7 @@ def test_trials_run_from_the_frames_and_score_their_labels(perceived):
     summary = summarize_perception([t.results[0] for t in trials])
     assert summary is not None and summary.trials == 2 and summary.reprompt_rate == 0.0
     report = report_markdown(config, [t.results[0] for t in trials], "partwarp bench ...")
-    assert "Perception (models), labels against the truth" in report
+    assert f"Perception ({config.segmentation}), labels against the truth" in report
     assert "| child/handle |" in report
 
 

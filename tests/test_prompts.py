@@ -69,7 +69,7 @@ def point_truth(frames, obj) -> np.ndarray:
 def test_clicks_on_one_image_label_every_point_of_the_object(scene, name):
     frames, objects = scene
     parts = PARTS[name]
-    prompted = best_prompt_frame(frames, name, parts)
+    prompted = best_prompt_frame(frames, {name: parts})
     clicks = click_prompts(frames[prompted], name, parts, k=3, rng=0)
     obj = objects[prompted_object(objects, prompted, clicks, frames[prompted])]
     segmenter = RegionGrowing()
@@ -85,9 +85,7 @@ def test_clicks_on_one_image_label_every_point_of_the_object(scene, name):
     for i, part in enumerate(parts):
         mine = truth == index[i]
         assert (labels[mine] == i).mean() >= MIN_PART_ACCURACY, part
-    clouds = label_by_prompts(frames, obj, clicks, prompted, segmenter)
-    assert list(clouds) == list(parts)
-    assert sum(len(c) for c in clouds.values()) == len(obj)
+    assert np.array_equal(label_by_prompts(frames, obj, clicks, prompted, segmenter), labels)
 
 
 def test_automatic_clicks_lie_inside_their_part_apart_and_skip_a_part_not_seen(scene):
@@ -99,7 +97,7 @@ def test_automatic_clicks_lie_inside_their_part_apart_and_skip_a_part_not_seen(s
     for part, pixels in clicks.items():
         assert pixels.shape[1] == 2 and truth[part][pixels[:, 1], pixels[:, 0]].all()
         assert len(np.unique(pixels, axis=0)) == len(pixels)
-    assert best_prompt_frame(frames, "child", ["cup", "handle"]) in range(len(frames))
+    assert best_prompt_frame(frames, {"child": ["cup", "handle"]}) in range(len(frames))
 
 
 def test_prompts_round_trip_through_their_file(scene, tmp_path):

@@ -21,11 +21,12 @@ from partwarp.category import CategoryModel
 from partwarp.observation import Observation
 from partwarp.perception import Frame, save_frames
 from partwarp.perception.perceive import Perception, Score, perceive, score, true_clouds
+from partwarp.perception.prompts import Prompts, best_prompt_frame, click_prompts
 from partwarp.sim.cameras import observe, render_frame, rndf_cameras
 from partwarp.sim.world import World
 from partwarp.tasks import Scene
 
-ROLES = ("child", "parent")
+CLICKS = 3  # automatic prompts per part (the paper's users gave 2-5)
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,8 +66,9 @@ def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.rando
     else:
         perception = _perceive(frames, scene, config, rng, models)
         truth = true_clouds(perception, frames)
+        parts = {"child": list(scene.child.parts), "parent": list(scene.parent.parts)}
         seen = Seen(perception.observation("child"), perception.observation("parent"),
-                    score(perception, frames), perception.seconds,
+                    score(perception, frames, parts), perception.seconds,
                     (truth["child"], truth["parent"]))
     if not config.viewpoints:
         return dataclasses.replace(seen, child=seen.child.without_viewpoints(),
@@ -76,12 +78,24 @@ def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.rando
 
 def _perceive(frames: list[Frame], scene: Scene, config: BenchConfig, rng: np.random.Generator,
               models: Mapping[str, CategoryModel] | None) -> Perception:
+    if config.segmentation == "prompts":
+        return perceive(frames, prompts=_click(frames, scene, rng), rng=rng)
     categories = {"child": scene.child.category, "parent": scene.parent.category}
     if models is None or any(c not in models for c in categories.values()):
         raise ValueError(f"segmentation {config.segmentation!r} needs models of "
                          f"{sorted(categories.values())}")
     modes = {"child": config.pose_mode, "parent": "upright"}
     return perceive(frames, {r: models[c] for r, c in categories.items()}, modes=modes, rng=rng)
+
+
+def _click(frames: list[Frame], scene: Scene, rng: np.random.Generator) -> Prompts:
+    """Prompts as a user would click them on the frame showing the objects' parts best:
+    ``CLICKS`` pixels inside each part's true mask (a part that frame does not show gets none:
+    it comes out missing)."""
+    parts = {"child": list(scene.child.parts), "parent": list(scene.parent.parts)}
+    best = best_prompt_frame(frames, parts)
+    return Prompts(frames[best].name, {name: click_prompts(frames[best], name, names, CLICKS, rng)
+                                       for name, names in parts.items()})
 
 
 def _noisy(frame: Frame, config: BenchConfig, rng: np.random.Generator) -> Frame:

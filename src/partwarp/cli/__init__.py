@@ -43,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     except OutputExistsError as err:  # the library says what exists; the flag is the CLI's
         print(f"partwarp: error: {err}; pass --force to overwrite", file=sys.stderr)
         return 2
-    except (ValueError, OSError, RuntimeError) as err:  # OSError: e.g. a disk that filled up
+    # OSError: e.g. a disk that filled up; ImportError: an optional extra not installed
+    except (ValueError, OSError, RuntimeError, ImportError) as err:
         print(f"partwarp: error: {err}", file=sys.stderr)
         return 2
 

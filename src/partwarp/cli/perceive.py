@@ -17,18 +17,26 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
         "'skill transfer'")
     parser.add_argument("frames", type=Path, help="frames folder: one sub-folder per camera with "
                         "color.png, depth.png (mm) or depth.npy (m), camera.json")
-    parser.add_argument("--category", action="append", required=True, metavar="CATEGORY",
-                        help="a category on the table (repeat for each object, e.g. --category "
-                        "mug --category rack)")
-    parser.add_argument("--models", type=Path, required=True, help="category models folder "
-                        "(DIR/CATEGORY, from 'partwarp models train'): they name the objects "
-                        "and label their parts")
+    parser.add_argument("--category", action="append", default=[], metavar="CATEGORY",
+                        help="an object to find by its category's models, which also label "
+                        "its parts (repeat for each, e.g. --category mug --category rack)")
+    parser.add_argument("--models", type=Path, help="category models folder (DIR/CATEGORY, "
+                        "from 'partwarp models train'), for --category")
+    parser.add_argument("--prompts", type=Path, help="a prompts file: 2-5 clicked pixels per "
+                        "part of each object on one frame (docs/perception.md); those objects "
+                        "are found by their clicks and their parts carried to every view")
+    parser.add_argument("--sam", type=Path, metavar="CHECKPOINT", help="segment the prompts "
+                        "with Segment Anything from this checkpoint (pip install "
+                        "'partwarp[sam]'; default: the built-in segmenter, no weights)")
+    parser.add_argument("--sam-model", default="vit_b", help="the checkpoint's SAM model type "
+                        "(vit_h, vit_l, vit_b; default vit_b)")
     parser.add_argument("--pose", choices=("upright", "any"), default="upright",
                         help="how the objects may stand (default upright)")
     add_seed_option(parser, "the fits")
     parser.add_argument("--out", type=Path, required=True,
-                        help="output folder: CATEGORY.npz per object (one (n, 3) array per "
-                        "part, as 'skill transfer --child' takes it)")
+                        help="output folder: NAME.npz per object (its prompts' name or its "
+                        "category; one (n, 3) array per part, as 'skill transfer --child' takes "
+                        "it)")
     parser.add_argument("--force", action="store_true", help="overwrite existing clouds")
     parser.set_defaults(func=_perceive)
 
@@ -38,19 +46,28 @@ def _perceive(args: argparse.Namespace) -> int:
     from partwarp.fileformat import write_arrays
     from partwarp.perception import load_frames
     from partwarp.perception.perceive import perceive
+    from partwarp.perception.prompts import load_prompts
 
     if len(set(args.category)) != len(args.category):
         raise ValueError(f"each --category names one object; got {args.category}")
-    targets = [args.out / f"{c}.npz" for c in args.category]
-    taken = [t for t in targets if t.exists()]
+    if args.category and args.models is None:
+        raise ValueError("--category needs --models (the folder of the category models)")
+    if not args.category and args.prompts is None:
+        raise ValueError("name the objects: --category CATEGORY (with --models) or --prompts")
+    prompts = None if args.prompts is None else load_prompts(args.prompts)
+    names = list(dict.fromkeys([*(prompts.objects if prompts else ()), *args.category]))
+    targets = {name: args.out / f"{name}.npz" for name in names}
+    taken = [t for t in targets.values() if t.exists()]
     if taken and not args.force:
         raise OutputExistsError(f"{taken[0]} exists")
     check_writable(args.out, folder=True)
     frames = load_frames(args.frames)
-    models = {c: load_model(args.models, c) for c in args.category}
-    found = perceive(frames, models, modes=dict.fromkeys(models, args.pose), rng=args.seed)
+    models = {c: load_model(args.models, c) for c in args.category
+              if not (prompts and c in prompts.objects)}
+    found = perceive(frames, models, prompts=prompts, segmenter=_segmenter(args),
+                     modes=dict.fromkeys(names, args.pose), rng=args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
-    for name, target in zip(args.category, targets, strict=True):
+    for name, target in targets.items():
         clouds = found.objects[name].clouds()
         write_arrays(target, clouds)
         print(f"wrote {target}: " + ", ".join(f"{p} ({len(c)} points)"
@@ -60,3 +77,12 @@ def _perceive(args: argparse.Namespace) -> int:
     print(f"perceived {len(frames)} frames in {found.seconds:.2f} s; the cameras for 'skill "
           f"transfer': --cameras-from {args.frames} (or {cameras})")
     return 0
+
+
+def _segmenter(args: argparse.Namespace):
+    """The prompts' segmenter: SAM from ``--sam``, else None (the built-in one)."""
+    if args.sam is None:
+        return None
+    from partwarp.perception.sam import SamSegmenter
+
+    return SamSegmenter(args.sam, args.sam_model)

@@ -8,7 +8,7 @@ one image, else by the models). :func:`score` compares the labels with the frame
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +18,14 @@ from partwarp.conventions import Mode, RandomLike, as_generator
 from partwarp.observation import Observation
 from partwarp.perception.by_models import label_by_models, match_categories
 from partwarp.perception.frames import Frame
+from partwarp.perception.grow import RegionGrowing
+from partwarp.perception.prompts import (
+    Prompts,
+    PromptSegmenter,
+    check_prompts,
+    label_by_prompts,
+    prompted_object,
+)
 from partwarp.perception.scene import ScenePoints, fuse_frames, objects_on_table
 
 MIN_PART_POINTS = 10  # a part with fewer labelled points is missing (as the fits count it)
@@ -54,26 +62,45 @@ class Perception:
         return Observation(self.objects[name].clouds(), self.viewpoints)
 
 
-def perceive(frames: list[Frame], models: Mapping[str, CategoryModel], *,
+def perceive(frames: list[Frame], models: Mapping[str, CategoryModel] | None = None, *,
+             prompts: Prompts | None = None, segmenter: PromptSegmenter | None = None,
              modes: Mapping[str, Mode] | None = None, rng: RandomLike = 0) -> Perception:
-    """Find the objects named by ``models`` (object name -> its category's model) in
-    ``frames`` and label their parts by the models. ``modes``: object name -> how it may
-    stand (default upright)."""
+    """Find the objects in ``frames`` and label their parts. An object of ``prompts`` (clicks
+    on its parts in one frame) is the cluster its clicks fall on, its parts labelled by
+    ``segmenter`` (default :class:`~partwarp.perception.grow.RegionGrowing`) and carried to
+    every point; an object of ``models`` (object name -> its category's model) without prompts
+    is the cluster its model fits best, its parts labelled by the models. ``modes``: object
+    name -> how it may stand (default upright)."""
     start = time.perf_counter()
     rng = as_generator(rng)
-    modes = {n: (modes or {}).get(n, "upright") for n in models}
+    models = models or {}
+    names = list(dict.fromkeys([*(prompts.objects if prompts else ()), *models]))
+    if not names:
+        raise ValueError("perception needs prompts or models naming the objects to find")
+    modes = {n: (modes or {}).get(n, "upright") for n in names}
     viewpoints = np.array([f.position for f in frames])
     found = objects_on_table(fuse_frames(frames), rng)
-    match = match_categories([o.points for o in found], models, viewpoints, modes=modes,
-                             rng=rng)
-    objects = {}
-    for name, model in models.items():
-        index, whole = match[name]
-        cloud = found[index]
-        labels = label_by_models(model, cloud.points, viewpoints, mode=modes[name], rng=rng,
-                                 whole=whole)
-        objects[name] = PerceivedObject(cloud, labels.labels, labels.part_names)
-    return Perception(objects, viewpoints, time.perf_counter() - start)
+    objects: dict[str, PerceivedObject] = {}
+    if prompts is not None:
+        prompted = check_prompts(prompts, frames)
+        for name, clicks in prompts.objects.items():
+            index = prompted_object(found, prompted, clicks, frames[prompted])
+            if any(o.points is found[index] for o in objects.values()):
+                raise ValueError(f"the prompts of {name!r} fall on an object already prompted "
+                                 "as another")
+            carried = label_by_prompts(frames, found[index], clicks, prompted,
+                                       segmenter or RegionGrowing())
+            objects[name] = PerceivedObject(found[index], carried, tuple(clicks))
+    rest = {n: m for n, m in models.items() if n not in objects}
+    if rest:
+        free = [o for o in found if not any(o is p.points for p in objects.values())]
+        match = match_categories([o.points for o in free], rest, viewpoints, modes=modes,
+                                 rng=rng)
+        for name, (index, whole) in match.items():
+            labels = label_by_models(rest[name], free[index].points, viewpoints,
+                                     mode=modes[name], rng=rng, whole=whole)
+            objects[name] = PerceivedObject(free[index], labels.labels, labels.part_names)
+    return Perception({n: objects[n] for n in names}, viewpoints, time.perf_counter() - start)
 
 
 @dataclass(frozen=True)
@@ -93,13 +120,18 @@ class Score:
         return bool(self.missing or self.overlapping)
 
 
-def score(perception: Perception, frames: list[Frame]) -> Score:
-    """Compare ``perception`` of ``frames`` with their truth labels (``Frame.truth``)."""
+def score(perception: Perception, frames: list[Frame],
+          parts: Mapping[str, Sequence[str]] | None = None) -> Score:
+    """Compare ``perception`` of ``frames`` with their truth labels (``Frame.truth``); ``parts``:
+    object name -> the parts it has (default those it was labelled with: a part nobody
+    prompted is then not counted missing)."""
     if any(f.truth is None for f in frames):
         raise ValueError("scoring needs frames with truth labels (the simulator's)")
     accuracy, missing, overlapping = {}, [], []
     for name, obj in perception.objects.items():
         truth = true_labels(obj.points, frames)
+        expected = (parts or {}).get(name, ())
+        missing += [f"{name}/{p}" for p in expected if p not in obj.part_names]
         for i, part in enumerate(obj.part_names):
             label = f"{name}/{part}"
             true, mine = truth == label, obj.labels == i

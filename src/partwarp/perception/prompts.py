@@ -5,8 +5,8 @@ A user clicks 2-5 pixels on each part of an object in one frame. A promptable se
 :class:`~partwarp.perception.sam.SamSegmenter`) turns them into one 2D mask per part; the
 object's fused points (:class:`~partwarp.perception.scene.ScenePoints`) that the prompted camera
 saw take the mask's label there (reprojection, checked against that frame's depth), and those
-it did not see (the far side) take the label of the nearest labelled point along the surface.
-Nobody prompts the other views.
+it did not see (the far side) the label a random walk over the points most likely reaches
+(weak across concave folds, where parts meet). Nobody prompts the other views.
 
 Prompts file (JSON; pixels are (u, v): column, row)::
 
@@ -210,18 +210,16 @@ def _spread(frames: Sequence[Frame], obj: ScenePoints, labels: np.ndarray) -> np
 
 def label_by_prompts(frames: Sequence[Frame], obj: ScenePoints,
                      prompts_for_object: Mapping[str, np.ndarray], prompted: int,
-                     segmenter: PromptSegmenter) -> dict[str, np.ndarray]:
-    """part -> (n_part, 3) world points of ``obj``, from prompts on frame ``prompted`` (an
-    :class:`~partwarp.observation.Observation`'s clouds; a part no point took is absent)."""
+                     segmenter: PromptSegmenter) -> np.ndarray:
+    """(n,) part index (in the order of ``prompts_for_object``) of every point of ``obj``, from
+    prompts on frame ``prompted``; -1 only if no mask labelled any point."""
     if not prompts_for_object:
         raise ValueError("label_by_prompts needs prompts for at least one part")
     frame = frames[prompted]
     for part, pixels in prompts_for_object.items():
         check_pixels(pixels, frame, part)
     masks = segmenter.segment(frame, prompts_for_object, object_region(frames, obj, prompted))
-    labels = carry_labels(frames, obj, prompted, masks)
-    return {part: obj.points[labels == i] for i, part in enumerate(masks)
-            if (labels == i).any()}
+    return carry_labels(frames, obj, prompted, {p: masks[p] for p in prompts_for_object})
 
 
 def part_masks(frame: Frame, object_name: str, parts: Sequence[str]) -> dict[str, np.ndarray]:
@@ -267,9 +265,11 @@ def click_prompts(frame: Frame, object_name: str, parts: Sequence[str], k: int =
     return clicks
 
 
-def best_prompt_frame(frames: Sequence[Frame], object_name: str, parts: Sequence[str]) -> int:
-    """The index of the frame that shows ``object_name``'s least visible part best (the most
-    pixels of its smallest part, by the truth labels): the one a user would prompt."""
+def best_prompt_frame(frames: Sequence[Frame], parts: Mapping[str, Sequence[str]]) -> int:
+    """The index of the frame that shows the least visible part of the objects best (``parts``:
+    object name -> its parts; the most pixels of the smallest part, by the truth labels): the
+    one a user would prompt."""
     def smallest(frame: Frame) -> int:
-        return min(int(m.sum()) for m in part_masks(frame, object_name, parts).values())
+        return min(int(m.sum()) for name, names in parts.items()
+                   for m in part_masks(frame, name, names).values())
     return max(range(len(frames)), key=lambda i: smallest(frames[i]))
