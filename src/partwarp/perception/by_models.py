@@ -25,7 +25,8 @@ from partwarp.warp import Fit, FitOptions, fit_shape
 
 REFIT_ROUNDS = 2  # part-model refits after the whole-object labels (measured: docs/perception.md)
 SETTLED = 0.005  # a refit that changes fewer labels than this share ends the rounds
-MAX_FIT_MM = 10.0  # a category whose best fit is farther than this from every cluster fits none
+MAX_FIT_MM = 15.0  # a category whose best fit is farther than this from every cluster fits none
+# (measured: wide racks fit at up to 11 mm, a 30 cm box of random points at 18 mm)
 TURN_STEP_DEG = 15.0  # turns of the small parts tried about the main part's axis
 SLIDES = np.linspace(-0.4, 0.4, 17)  # slides along it, in the main part's heights
 PLACEMENT_POINTS = 200  # points of each side that score a small part's placement
