@@ -9,6 +9,8 @@ from partwarp.bench.report import report_markdown
 from partwarp.bench.summary import summarize_perception
 from partwarp.perception import load_frames
 from partwarp.sim.world import World
+from partwarp.viz.objects import part_colors
+from partwarp.viz.panels import trial_panels
 
 pytestmark = pytest.mark.xdist_group("perception-bench")
 
@@ -21,11 +23,11 @@ def perceived(request, trainer, tmp_path_factory):
     bench = prepare(config, trainer=trainer, frames_to=frames)
     with World() as world:
         trials = [run_trial_details(bench, i, world) for i in range(2)]
-    return config, trials, frames
+    return config, trials, frames, bench
 
 
 def test_trials_run_from_the_frames_and_score_their_labels(perceived):
-    config, trials, _ = perceived
+    config, trials, _, _ = perceived
     for trial in trials:
         result = trial.results[0]
         assert result.error is None, result.error
@@ -43,8 +45,19 @@ def test_trials_run_from_the_frames_and_score_their_labels(perceived):
     assert "| child/handle |" in report
 
 
+def test_the_report_shows_the_perceived_labels_beside_the_true_ones(perceived):
+    config, trials, _, bench = perceived
+    scene = trials[0].scene
+    heading, panels = trial_panels(bench, trials[0], part_colors([scene.child, scene.parent]))[0]
+    titles = [p.title for p in panels]
+    assert titles[:2] == [f"perceived ({config.segmentation}): partial clouds by part",
+                          "the same points by their true parts"]
+    truth_layers = {layer.name for layer in panels[1].layers}
+    assert {"true child: cup", "true child: handle", "true parent: trunk"} <= truth_layers
+
+
 def test_the_frames_are_saved_for_the_demonstration_and_every_trial(perceived):
-    _, _, frames = perceived
+    _, _, frames, _ = perceived
     assert sorted(p.name for p in frames.iterdir()) == ["demo_00", "trial_00000", "trial_00001"]
     saved = load_frames(frames / "trial_00001")
     assert [f.name for f in saved] == ["cam0", "cam1", "cam2", "cam3"]
