@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from partwarp.bench import BenchConfig, prepare, run_trial_details
+from partwarp.bench.observe import _noisy
 from partwarp.bench.report import report_markdown
 from partwarp.bench.summary import summarize_perception
 from partwarp.perception import load_frames
@@ -69,3 +71,14 @@ def test_models_segmentation_needs_the_childs_own_category():
         BenchConfig("watering-can-over-mug", segmentation="models")
     with pytest.raises(ValueError, match="segmentation must be one of"):
         BenchConfig("mug-on-rack", segmentation="sam")
+
+
+def test_frames_get_the_runs_depth_noise_and_dropped_pixels(perceived):
+    _, _, frames, _ = perceived
+    frame = load_frames(frames / "trial_00000")[0]
+    config = BenchConfig("mug-on-rack", depth_noise_m=0.002, drop=0.1)
+    noisy = _noisy(frame, config, np.random.default_rng(0))
+    both = frame.valid & noisy.valid
+    assert abs(1 - noisy.valid.sum() / frame.valid.sum() - 0.1) < 0.01
+    change = (noisy.depth - frame.depth)[both]
+    assert 0.0015 < change.std() < 0.0021 and abs(change.mean()) < 1e-4  # a ray's, projected

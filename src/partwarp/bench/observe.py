@@ -66,9 +66,8 @@ def observe_scene(world: World, scene: Scene, config: BenchConfig, rng: np.rando
     else:
         perception = _perceive(frames, scene, config, rng, models)
         truth = true_clouds(perception, frames)
-        parts = {"child": list(scene.child.parts), "parent": list(scene.parent.parts)}
         seen = Seen(perception.observation("child"), perception.observation("parent"),
-                    score(perception, frames, parts), perception.seconds,
+                    score(perception, frames, _parts(scene)), perception.seconds,
                     (truth["child"], truth["parent"]))
     if not config.viewpoints:
         return dataclasses.replace(seen, child=seen.child.without_viewpoints(),
@@ -92,10 +91,15 @@ def _click(frames: list[Frame], scene: Scene, rng: np.random.Generator) -> Promp
     """Prompts as a user would click them on the frame showing the objects' parts best:
     ``CLICKS`` pixels inside each part's true mask (a part that frame does not show gets none:
     it comes out missing)."""
-    parts = {"child": list(scene.child.parts), "parent": list(scene.parent.parts)}
+    parts = _parts(scene)
     best = best_prompt_frame(frames, parts)
     return Prompts(frames[best].name, {name: click_prompts(frames[best], name, names, CLICKS, rng)
                                        for name, names in parts.items()})
+
+
+def _parts(scene: Scene) -> dict[str, list[str]]:
+    """Object name -> its parts, as perception names the scene's objects."""
+    return {"child": list(scene.child.parts), "parent": list(scene.parent.parts)}
 
 
 def _noisy(frame: Frame, config: BenchConfig, rng: np.random.Generator) -> Frame:
