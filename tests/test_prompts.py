@@ -31,7 +31,7 @@ from partwarp.perception.scene import fuse_frames, objects_on_table
 PARTS = {"child": ("cup", "handle"), "parent": ("trunk", "branch")}
 # R-NDF's 640 x 480: at the simulator's default 320 x 240 a rack's branch is 3 pixels thick and
 # its junction with the trunk 1-2 pixels, too few for the geometry (benchmarks/results/
-# prompt_segmentation.md has both)
+# perception.md has both)
 RESOLUTION = (640, 480)
 # measured here: over all points 0.99 (mug) and 0.999 (rack); per part 0.83 at worst (the
 # mug's handle, whose lower end, where it meets the cup, goes to the cup), the others >= 0.998
