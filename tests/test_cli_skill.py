@@ -117,7 +117,8 @@ def test_perceive_by_clicks_on_one_frame(tmp_path, capsys):
     save_prompts(tmp_path / "prompts.json", Prompts(frames[best].name, {"mug": clicks}))
     argv = ["perceive", str(tmp_path / "frames"), "--prompts", str(tmp_path / "prompts.json"),
             "--out", str(tmp_path / "clouds")]
-    assert main(argv) == 0
+    assert main([*argv, "--view", str(tmp_path / "view.html")]) == 0
+    assert "mug: the same points by their true parts" in (tmp_path / "view.html").read_text()
     clouds = load_arrays(tmp_path / "clouds" / "mug.npz")
     assert set(clouds) == {"cup", "handle"} and len(clouds["handle"]) > 20
     assert "mug.npz" in capsys.readouterr().out

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 from pathlib import Path
 
 import numpy as np
 
-from partwarp.cli.options import add_seed_option
+from partwarp.cli.options import add_seed_option, check_output
 from partwarp.conventions import OutputExistsError, check_writable
 
 
@@ -37,6 +38,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                         help="output folder: NAME.npz per object (its prompts' name or its "
                         "category; one (n, 3) array per part, as 'skill transfer --child' takes "
                         "it)")
+    parser.add_argument("--view", type=Path, metavar="HTML", help="also write an offline HTML "
+                        "page of the labelled points (beside their true parts when the frames "
+                        "have truth.png)")
     parser.add_argument("--force", action="store_true", help="overwrite existing clouds")
     parser.set_defaults(func=_perceive)
 
@@ -61,6 +65,10 @@ def _perceive(args: argparse.Namespace) -> int:
     if taken and not args.force:
         raise OutputExistsError(f"{taken[0]} exists")
     check_writable(args.out, folder=True)
+    if args.view is not None:
+        check_output(args.view, args.force)
+        if importlib.util.find_spec("plotly") is None:
+            raise RuntimeError("--view needs the viz extra: pip install 'partwarp[viz]'")
     frames = load_frames(args.frames)
     models = {c: load_model(args.models, c) for c in args.category
               if not (prompts and c in prompts.objects)}
@@ -72,6 +80,10 @@ def _perceive(args: argparse.Namespace) -> int:
         write_arrays(target, clouds)
         print(f"wrote {target}: " + ", ".join(f"{p} ({len(c)} points)"
                                               for p, c in clouds.items()))
+    if args.view is not None:
+        from partwarp.viz.perceived import save_perception_html
+
+        print(f"wrote {save_perception_html(found, frames, args.view)}")
     cameras = " ".join("--camera " + ",".join(f"{v:.3f}" for v in xyz)
                        for xyz in np.asarray(found.viewpoints))
     print(f"perceived {len(frames)} frames in {found.seconds:.2f} s; the cameras for 'skill "
