@@ -1,14 +1,9 @@
 """The report's 3D views: panels of clouds, reconstructions, interaction points, placements
-and where the simulator's check left the child, one plotly figure (one scene) per panel.
-
-Points are subsampled (at most ``MAX_POINTS`` per part cloud), coordinates stored as float32.
-"""
+and where the simulator's check left the child (:mod:`partwarp.viz.figure` draws them)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -16,66 +11,14 @@ from scipy.spatial import cKDTree
 from partwarp.bench import ORACLE, Bench, RowDetails, TrialDetails
 from partwarp.category import WHOLE
 from partwarp.geometry import transform_points
-from partwarp.objects.base import PartObject
+from partwarp.observation import Observation
 from partwarp.skill.method import unit_models
+from partwarp.viz.figure import MAX_POINTS, Layer, Panel, bounds, subsample
 
-MAX_POINTS = 1000  # per part cloud (a third as the fits' grey backdrop, half per reconstruction)
 LABELS = {"psw": "PSW", "iw": "IW", ORACLE: "expert (oracle)"}
-OBSERVED_GREY = "#9a9a9a"
 PARENT_SIDE, CHILD_SIDE = "#000000", "#f5c400"  # interaction points (not in PALETTE)
 PENETRATION_RED = "#ff0000"
 LIQUID_BLUE = "#1f5fff"
-
-
-@dataclass
-class Layer:
-    """A mesh (``faces`` given) or a point cloud, in world coordinates."""
-
-    name: str
-    color: str
-    points: np.ndarray
-    faces: np.ndarray | None = None
-    opacity: float = 1.0
-    size: float = 2.0
-    symbol: str = "circle"
-    hover: list[str] | None = None  # one line per point (default: the name)
-
-
-@dataclass
-class Panel:
-    """One titled picture: its layers, in world coordinates; ``frame``: the (lo, hi) box to
-    show (default: the layers' bounds), shared by panels to be compared."""
-
-    title: str
-    layers: list[Layer] = field(default_factory=list)
-    frame: tuple[np.ndarray, np.ndarray] | None = None
-
-    def add_object(self, obj: PartObject, colors: Mapping[str, str], label: str,
-                   opacity: float = 1.0) -> None:
-        for name, part in obj.parts.items():
-            self.layers.append(Layer(f"{label}: {name}", colors[name], part.mesh.vertices,
-                                      part.mesh.faces, opacity))
-
-    def add_clouds(self, clouds: Mapping[str, np.ndarray], colors: Mapping[str, str] | None,
-                   label: str, size: float = 2.0, opacity: float = 1.0,
-                   k: int = MAX_POINTS) -> None:
-        """One layer per part, at most ``k`` points each; grey without ``colors`` or for a part
-        they lack (perception's ``other``)."""
-        for name, cloud in clouds.items():
-            color = OBSERVED_GREY if colors is None else colors.get(name, OBSERVED_GREY)
-            self.layers.append(Layer(f"{label}: {name}", color, _subsample(cloud, k), None,
-                                      opacity, size))
-
-    def add_points(self, points: np.ndarray, color: str, label: str, symbol: str) -> None:
-        if len(points):
-            self.layers.append(Layer(label, color, points, None, 1.0, 2.5, symbol))
-
-
-def _subsample(points: np.ndarray, k: int = MAX_POINTS) -> np.ndarray:
-    points = np.asarray(points)
-    if len(points) <= k:
-        return points
-    return points[np.random.default_rng(0).choice(len(points), k, replace=False)]
 
 
 def row_status(row: RowDetails) -> str:
@@ -125,10 +68,10 @@ def demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[Panel]:
         panel.add_object(final_child, colors, "child at final pose", 0.5)
         for c, p in skill.relations:
             a, b = _unit(child_final, c), _unit(demo.parent, p)
-            panel.add_points(_subsample(_near(b, a, skill.delta), 300), PARENT_SIDE,
+            panel.add_points(subsample(_near(b, a, skill.delta), 300), PARENT_SIDE,
                              f"{c}-{p}: parent points within {skill.delta * 100:.0f} cm",
                              "diamond")
-            panel.add_points(_subsample(_near(a, b, skill.delta), 300), CHILD_SIDE,
+            panel.add_points(subsample(_near(a, b, skill.delta), 300), CHILD_SIDE,
                              f"{c}-{p}: child points within {skill.delta * 100:.0f} cm", "cross")
         panels.append(panel)
     return panels
@@ -138,22 +81,18 @@ def trial_panels(bench: Bench, trial: TrialDetails,
                  colors: Mapping[str, str]) -> list[tuple[str, list[Panel]]]:
     """Rows of panels, each with its heading, one column per row of the trial (expert first):
     the observation and each method's fit; the planned placements; where the check left them."""
-    segmentation = bench.config.segmentation
-    observed = Panel("observed: partial clouds by part" if trial.truth_seen is None
-                     else f"perceived ({segmentation}): partial clouds by part")
-    observed.add_clouds(trial.child_seen.clouds, colors, "observed child")
-    observed.add_clouds(trial.parent_seen.clouds, colors, "observed parent")
-    truth = []
+    how = ("observed" if trial.truth_seen is None
+           else f"perceived ({bench.config.segmentation})")
+    fits = [_clouds_panel(f"{how}: partial clouds by part", colors, "observed",
+                          trial.child_seen, trial.parent_seen)]
     if trial.truth_seen is not None:  # the same points by their true parts, to compare
-        truth = [Panel("the same points by their true parts")]
-        for side, seen in zip(("child", "parent"), trial.truth_seen, strict=True):
-            truth[0].add_clouds(seen.clouds, colors, f"true {side}")
-    fits = [observed, *truth] + [_fit_panel(bench, trial, m, colors)
-                                 for m in bench.config.methods]
+        fits.append(_clouds_panel("the same points by their true parts", colors, "true",
+                                  *trial.truth_seen))
+    fits += [_fit_panel(bench, trial, m, colors) for m in bench.config.methods]
     planned, rested = [], []
     for name, row in expert_first(trial.rows).items():
         plan, rest = _placement_panels(bench, trial, name, row, colors)
-        plan.frame = rest.frame = _union(_bounds(plan), _bounds(rest))  # one frame: comparable
+        plan.frame = rest.frame = _union(bounds(plan), bounds(rest))  # one frame: comparable
         planned.append(plan)
         rested.append(rest)
     return [("What each method saw and fitted: the observed partial clouds; each method's "
@@ -162,6 +101,14 @@ def trial_panels(bench: Bench, trial: TrialDetails,
              "points: where it penetrates the parent or the table", planned),
             ("After the simulator's check: where the child came to rest after 2 s of physics "
              "(same frame as the planned placement above)", rested)]
+
+
+def _clouds_panel(title: str, colors: Mapping[str, str], label: str, child: Observation,
+                  parent: Observation) -> Panel:
+    panel = Panel(title)
+    panel.add_clouds(child.clouds, colors, f"{label} child")
+    panel.add_clouds(parent.clouds, colors, f"{label} parent")
+    return panel
 
 
 def _placement_panels(bench: Bench, trial: TrialDetails, name: str, row: RowDetails,
@@ -255,50 +202,3 @@ def _interaction_points(bench: Bench, method: str, row: RowDetails,
                     "diamond"))
         out.append((f"{c}-{p}: interaction points on the child", child, CHILD_SIDE, "cross"))
     return out
-
-
-def panel_figure(panel: Panel) -> Any:
-    """One plotly figure, one scene: the panel framed on ``panel.frame`` (else its content),
-    axes hidden, seen along -x (world y runs left to right, as the child's and the parent's
-    start places lie) with an orthographic camera; the figure takes its element's size."""
-    import plotly.graph_objects as go
-
-    lo, hi = panel.frame if panel.frame is not None else _bounds(panel)
-    pad = 0.05 * float((hi - lo).max())
-    lo, hi = lo - pad, hi + pad
-    span = hi - lo
-    axes = {f"{a}axis": {"visible": False, "range": [lo[i], hi[i]]} for i, a in enumerate("xyz")}
-    fig = go.Figure([_trace(layer) for layer in panel.layers])
-    # plotly's orthographic camera draws one unit of the box's aspect ratio as half the view's
-    # height (the eye's distance does not zoom): the largest side 1.6 fits a 4:3 view
-    fig.update_layout(
-        scene={**axes, "aspectmode": "manual",
-               "aspectratio": dict(zip("xyz", (1.6 * span / span.max()).tolist(), strict=True)),
-               "camera": {"eye": {"x": 2.0, "y": 0.0, "z": 0.5},
-                          "up": {"x": 0.0, "y": 0.0, "z": 1.0},
-                          "projection": {"type": "orthographic"}}},
-        showlegend=False, margin={"l": 0, "r": 0, "t": 0, "b": 0}, paper_bgcolor="white",
-        autosize=True)
-    return fig
-
-
-def _bounds(panel: Panel) -> tuple[np.ndarray, np.ndarray]:
-    points = np.concatenate([layer.points for layer in panel.layers])
-    return points.min(axis=0), points.max(axis=0)
-
-
-def _trace(layer: Layer) -> Any:
-    import plotly.graph_objects as go
-
-    xyz = np.asarray(layer.points).astype(np.float32)
-    common = {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "name": layer.name,
-              "opacity": layer.opacity}
-    common.update({"hoverinfo": "name"} if layer.hover is None else
-                  {"hovertext": layer.hover, "hoverinfo": "text"})
-    if layer.faces is not None:
-        f = np.asarray(layer.faces, dtype=np.int32)
-        return go.Mesh3d(**common, i=f[:, 0], j=f[:, 1], k=f[:, 2], color=layer.color,
-                         flatshading=True, lighting={"ambient": 0.55, "diffuse": 0.7})
-    return go.Scatter3d(**common, mode="markers",
-                        marker={"size": layer.size, "color": layer.color,
-                                "symbol": layer.symbol, "line": {"width": 0}})

@@ -8,9 +8,9 @@ from pathlib import Path
 
 from partwarp.perception.frames import Frame
 from partwarp.perception.perceive import Perception, true_clouds
+from partwarp.viz.figure import Panel, panel_figure
 from partwarp.viz.objects import PALETTE
 from partwarp.viz.page import grid_html, key_html, page_html, view_html
-from partwarp.viz.panels import Panel, panel_figure
 
 
 def save_perception_html(perception: Perception, frames: list[Frame], path: str | Path) -> Path:

@@ -26,17 +26,16 @@ from partwarp.bench.success import (
 )
 from partwarp.objects.base import PartObject
 from partwarp.sim.world import TIME_STEP
+from partwarp.viz.figure import OBSERVED_GREY, panel_figure
 from partwarp.viz.objects import draw_mesh, frame_axes, part_colors
 from partwarp.viz.page import grid_html, key_html, page_html, row_head, view_html
 from partwarp.viz.panels import (
     CHILD_SIDE,
     LABELS,
-    OBSERVED_GREY,
     PARENT_SIDE,
     PENETRATION_RED,
     demo_panels,
     expert_first,
-    panel_figure,
     row_status,
     trial_panels,
 )
