@@ -22,8 +22,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                         help="report folder (default partwarp-demo)")
     add_seed_option(parser, "the training and test objects, the scenes and the fits")
     parser.add_argument("--segmentation", choices=SEGMENTATIONS, default="truth",
-                        help="part labels from the simulator (default) or perceived from the "
-                        "rendered RGB-D frames (shown next to the true ones in the report)")
+                        help="part labels from the simulator (truth, the default) or perceived "
+                        "from the rendered RGB-D frames (shown next to the true ones in the "
+                        "report)")
     parser.add_argument("--force", action="store_true", help="overwrite a previous report")
     parser.add_argument("--quiet", action="store_true", help="no progress lines or bars")
     parser.set_defaults(func=_demo)
