@@ -138,8 +138,8 @@ def test_refits_label_the_handle_better_than_the_whole_object_fit_alone(frames, 
                if true_labels(o, frames)[0].startswith("child/"))
     handle = true_labels(mug, frames) == "child/handle"
     views = np.array([f.position for f in frames])
-    shares = [np.mean(label_by_models(models["mug"], mug.points, views, rounds=r)
-                      .labels[handle] == 1) for r in (0, 2)]
+    shares = [np.mean(label_by_models(models["mug"], mug.points, views, rounds=r)[handle] == 1)
+              for r in (0, 2)]
     assert shares[1] >= shares[0] and shares[1] > 0.95, shares
 
 

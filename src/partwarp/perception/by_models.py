@@ -1,7 +1,9 @@
 """Parts labelled by the shape models themselves, no prompts: the category's whole-object model
-is fitted to the object's unlabelled cloud, each point takes the part of the nearest
-reconstructed point, and the part models, fitted to those labels, relabel the points by the
-nearest reconstructed part until the labels settle.
+is fitted to the object's unlabelled cloud and each point takes the part of the nearest
+reconstructed point; the main part's model, fitted alone, says which points it leaves
+unexplained, and the whole-object fit's small parts are moved to explain them
+(:func:`place_small_parts`); then the part models, fitted to the labels, relabel the points by
+the nearest reconstructed part until the labels settle.
 
 Naming objects: of the clusters on the table, each category takes the one its whole-object model
 fits best (one-to-one, by the smallest total mean distance).
@@ -10,7 +12,6 @@ fits best (one-to-one, by the smallest total mean distance).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -23,7 +24,7 @@ from partwarp.conventions import Mode, RandomLike, as_generator
 from partwarp.observation import Observation
 from partwarp.warp import Fit, FitOptions, fit_shape
 
-REFIT_ROUNDS = 2  # part-model refits after the whole-object labels (measured: docs/perception.md)
+REFIT_ROUNDS = 2  # part refits (a third changed little: seed-1000 wide mugs and racks)
 SETTLED = 0.005  # a refit that changes fewer labels than this share ends the rounds
 MAX_FIT_MM = 15.0  # a category whose best fit is farther than this from every cluster fits none
 # (measured: wide racks fit at up to 11 mm, a 30 cm box of random points at 18 mm)
@@ -32,30 +33,15 @@ SLIDES = np.linspace(-0.4, 0.4, 17)  # slides along it, in the main part's heigh
 PLACEMENT_POINTS = 200  # points of each side that score a small part's placement
 SMALL_PART_M = 0.005  # observed points this near the main part's fit are the main part's
 EXPLAINED_M = 0.015  # an observed point this far from a reconstruction costs no more
-# fits on fewer points than the skills' (500): labels as good, in half the time (docs/perception.md)
+# fits on half the skills' points (500): perception only asks which part is nearest a point
 FIT = FitOptions(max_points=250, visible_points=250)
-
-
-@dataclass(frozen=True, eq=False)
-class ModelLabels:
-    """``labels`` (n,) index into ``part_names`` per point; ``chamfer_m``: the whole-object
-    fit's mean distance; ``rounds``: part-model refits run."""
-
-    labels: np.ndarray
-    part_names: tuple[str, ...]
-    chamfer_m: float
-    rounds: int
-
-    def clouds(self, points: np.ndarray) -> dict[str, np.ndarray]:
-        """Part -> its labelled points (parts with none left out)."""
-        return {n: points[self.labels == i] for i, n in enumerate(self.part_names)
-                if (self.labels == i).any()}
 
 
 def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.ndarray, *,
                     mode: Mode = "upright", rng: RandomLike = 0, rounds: int = REFIT_ROUNDS,
-                    whole: Fit | None = None) -> ModelLabels:
-    """Part labels for ``points`` (n, 3), one object's unlabelled cloud, seen from
+                    whole: Fit | None = None) -> np.ndarray:
+    """(n,) part index (in ``model.part_names`` order) of every point of ``points`` (n, 3),
+    one object's unlabelled cloud, seen from
     ``viewpoints`` (k, 3): ``model``'s whole-object fit (``whole`` if already made) labels the
     points; the main part's model, fitted to its points, says which points it leaves
     unexplained; the small parts of the whole-object fit are moved to explain those
@@ -77,9 +63,7 @@ def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.nda
         both = np.concatenate([main_points, small])
         both_parts = np.concatenate([np.full(len(main_points), main), parts[parts != main]])
         labels = both_parts[cKDTree(both).query(points)[1]].astype(np.int64)
-    done = 0
-    while done < rounds:
-        done += 1
+    for _ in range(rounds):
         names = model.part_names
         seen = Observation({n: points[labels == i] for i, n in enumerate(names)}, viewpoints)
         fitted = fit_object(model, seen, mode=mode, variant="parts", rng=rng,
@@ -89,7 +73,7 @@ def label_by_models(model: CategoryModel, points: np.ndarray, viewpoints: np.nda
         labels = relabelled
         if changed < SETTLED:
             break
-    return ModelLabels(labels, model.part_names, whole.chamfer_m, done)
+    return labels
 
 
 def place_small_parts(main: np.ndarray, small: np.ndarray, up: np.ndarray,

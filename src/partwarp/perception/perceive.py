@@ -99,7 +99,7 @@ def perceive(frames: list[Frame], models: Mapping[str, CategoryModel] | None = N
         for name, (index, whole) in match.items():
             labels = label_by_models(rest[name], free[index].points, viewpoints,
                                      mode=modes[name], rng=rng, whole=whole)
-            objects[name] = PerceivedObject(free[index], labels.labels, labels.part_names)
+            objects[name] = PerceivedObject(free[index], labels, rest[name].part_names)
     return Perception({n: objects[n] for n in names}, viewpoints, time.perf_counter() - start)
 
 
