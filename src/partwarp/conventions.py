@@ -19,6 +19,10 @@ import numpy as np
 
 Mode: TypeAlias = Literal["upright", "any"]
 MODES: tuple[str, ...] = get_args(Mode)
+SEGMENTATIONS = ("truth", "models", "prompts")
+"""Where a benchmark's part labels come from: the simulator's (``truth``), or perceived from
+the RGB-D frames by the category's models or by prompts on one image
+(:mod:`partwarp.perception`)."""
 RandomLike: TypeAlias = np.random.Generator | int | None
 
 

@@ -8,9 +8,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from partwarp.conventions import Mode, check_mode
+from partwarp.conventions import SEGMENTATIONS, Mode, check_mode
 from partwarp.objects import get_family
-from partwarp.perception import SEGMENTATIONS
 from partwarp.sim.cameras import DEFAULT_RESOLUTION
 from partwarp.skill import METHODS
 from partwarp.tasks import get_task

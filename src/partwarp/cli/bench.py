@@ -19,9 +19,8 @@ from partwarp.cli.options import (
     per_category,
     positive_number,
 )
-from partwarp.conventions import OutputExistsError, check_writable
+from partwarp.conventions import SEGMENTATIONS, OutputExistsError, check_writable
 from partwarp.objects.base import PartObject
-from partwarp.perception import SEGMENTATIONS
 
 if TYPE_CHECKING:
     from partwarp.bench import BenchConfig, TrialResult

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from partwarp.cli.options import add_seed_option
-from partwarp.perception import SEGMENTATIONS
+from partwarp.conventions import SEGMENTATIONS
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
