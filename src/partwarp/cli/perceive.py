@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import importlib.util
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from partwarp.cli.options import add_seed_option, check_output
 from partwarp.conventions import OutputExistsError, check_writable
+
+if TYPE_CHECKING:
+    from partwarp.perception import PromptSegmenter
 
 
 def add_parser(groups: argparse._SubParsersAction) -> None:
@@ -48,9 +52,7 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
 def _perceive(args: argparse.Namespace) -> int:
     from partwarp.cli.skill import load_model
     from partwarp.fileformat import write_arrays
-    from partwarp.perception import load_frames
-    from partwarp.perception.perceive import perceive
-    from partwarp.perception.prompts import load_prompts
+    from partwarp.perception import load_frames, load_prompts, perceive
 
     if len(set(args.category)) != len(args.category):
         raise ValueError(f"each --category names one object; got {args.category}")
@@ -58,6 +60,8 @@ def _perceive(args: argparse.Namespace) -> int:
         raise ValueError("--category needs --models (the folder of the category models)")
     if not args.category and args.prompts is None:
         raise ValueError("name the objects: --category CATEGORY (with --models) or --prompts")
+    if args.sam is not None and args.prompts is None:
+        raise ValueError("--sam segments prompts: give them with --prompts")
     prompts = None if args.prompts is None else load_prompts(args.prompts)
     names = list(dict.fromkeys([*(prompts.objects if prompts else ()), *args.category]))
     targets = {name: args.out / f"{name}.npz" for name in names}
@@ -69,10 +73,11 @@ def _perceive(args: argparse.Namespace) -> int:
         check_output(args.view, args.force)
         if importlib.util.find_spec("plotly") is None:
             raise RuntimeError("--view needs the viz extra: pip install 'partwarp[viz]'")
+    segmenter = _segmenter(args)
     frames = load_frames(args.frames)
     models = {c: load_model(args.models, c) for c in args.category
               if not (prompts and c in prompts.objects)}
-    found = perceive(frames, models, prompts=prompts, segmenter=_segmenter(args),
+    found = perceive(frames, models, prompts=prompts, segmenter=segmenter,
                      modes=dict.fromkeys(names, args.pose), rng=args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     for name, target in targets.items():
@@ -91,7 +96,7 @@ def _perceive(args: argparse.Namespace) -> int:
     return 0
 
 
-def _segmenter(args: argparse.Namespace):
+def _segmenter(args: argparse.Namespace) -> PromptSegmenter | None:
     """The prompts' segmenter: SAM from ``--sam``, else None (the built-in one)."""
     if args.sam is None:
         return None
