@@ -28,6 +28,8 @@ COMMANDS = {
                     "blocker/skill.npz"],
     "skill transfer": ["skill", "transfer", "skill.npz", "--child", "cup=cup.ply", "--parent",
                        "rack.npz", "--out", "blocker/placement.json"],
+    "perceive": ["perceive", "frames", "--category", "mug", "--models", "models", "--out",
+                 "blocker/clouds"],
 }
 
 
@@ -38,6 +40,7 @@ def no_work(monkeypatch):
         raise AssertionError("work started before the output was checked")
 
     for name in ("partwarp.demo.prepare", "partwarp.bench.prepare",
+                 "partwarp.perception.load_frames",
                  "partwarp.category.train_category", "partwarp.objects.base.Family.sample",
                  "partwarp.tasks.sample_scene"):
         monkeypatch.setattr(name, refuse)
@@ -111,3 +114,18 @@ def test_an_interrupted_benchmark_says_its_results_file_resumes(tmp_path, monkey
     assert capsys.readouterr().err == ("partwarp: interrupted; blocker/trials.jsonl holds the "
                                        "trials finished so far; run the same command to "
                                        "resume\n")
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["perceive", "frames", "--category", "mug", "--out", "c"], "--category needs --models"),
+    (["perceive", "frames", "--out", "c"], "name the objects: --category"),
+    (["perceive", "frames", "--category", "mug", "--models", "m", "--sam", "s.pth", "--out",
+      "c"], "--sam segments prompts"),
+    (["perceive", "frames", "--prompts", "none.json", "--out", "c"], "no such prompts file"),
+    (["perceive", "frames", "--category", "mug", "--category", "mug", "--models", "m", "--out",
+      "c"], "each --category names one object"),
+])
+def test_perceive_names_what_is_missing(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
