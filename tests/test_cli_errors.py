@@ -122,6 +122,8 @@ def test_an_interrupted_benchmark_says_its_results_file_resumes(tmp_path, monkey
     (["perceive", "frames", "--category", "mug", "--models", "m", "--sam", "s.pth", "--out",
       "c"], "--sam segments prompts"),
     (["perceive", "frames", "--prompts", "none.json", "--out", "c"], "no such prompts file"),
+    (["perceive", "frames", "--category", "mug", "--models", "m", "--box", "rack=0,0,0,1,1,1",
+      "--out", "c"], "--box takes CATEGORY=X0,Y0,Z0,X1,Y1,Z1"),
     (["perceive", "frames", "--category", "mug", "--category", "mug", "--models", "m", "--out",
       "c"], "each --category names one object"),
 ])

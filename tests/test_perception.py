@@ -133,6 +133,18 @@ def test_the_models_name_the_objects_and_label_their_parts(frames, models):
     assert len(found.observation("child").viewpoints) == 4
 
 
+def test_a_box_names_the_object_inside_it(frames, models):
+    # the mug stands at y = -0.25, the rack at 0.12: a box round the mug, the mug model
+    box = np.array([[0.3, -0.4, TABLE_Z], [0.6, -0.1, TABLE_Z + 0.3]])
+    found = perceive(frames, {"child": models["mug"]}, boxes={"child": box})
+    truth = true_labels(found.objects["child"].points, frames)
+    assert all(t.startswith("child/") for t in truth)
+    with pytest.raises(ValueError, match="no object's points lie in the box of 'child'"):
+        perceive(frames, {"child": models["mug"]}, boxes={"child": box + [0, 2, 0]})
+    with pytest.raises(ValueError, match="need their category's model"):
+        perceive(frames, {"child": models["mug"]}, boxes={"parent": box})
+
+
 def test_refits_label_the_handle_better_than_the_whole_object_fit_alone(frames, models):
     mug = next(o for o in objects_on_table(fuse_frames(frames))
                if true_labels(o, frames)[0].startswith("child/"))

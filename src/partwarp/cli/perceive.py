@@ -27,6 +27,9 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                         "its parts (repeat for each, e.g. --category mug --category rack)")
     parser.add_argument("--models", type=Path, help="category models folder (DIR/CATEGORY, "
                         "from 'partwarp models train'), for --category")
+    parser.add_argument("--box", action="append", default=[], metavar="CATEGORY=X0,Y0,Z0,X1,Y1,Z1",
+                        help="find that --category's object as the one with most points in "
+                        "this world box (m; corners lo and hi), instead of by its model's fit")
     parser.add_argument("--prompts", type=Path, help="a prompts file: 2-5 clicked pixels per "
                         "part of each object on one frame (docs/perception.md); those objects "
                         "are found by their clicks and their parts carried to every view")
@@ -62,6 +65,7 @@ def _perceive(args: argparse.Namespace) -> int:
         raise ValueError("name the objects: --category CATEGORY (with --models) or --prompts")
     if args.sam is not None and args.prompts is None:
         raise ValueError("--sam segments prompts: give them with --prompts")
+    boxes = dict(_box(text, args.category) for text in args.box)
     prompts = None if args.prompts is None else load_prompts(args.prompts)
     names = list(dict.fromkeys([*(prompts.objects if prompts else ()), *args.category]))
     targets = {name: args.out / f"{name}.npz" for name in names}
@@ -77,7 +81,7 @@ def _perceive(args: argparse.Namespace) -> int:
     frames = load_frames(args.frames)
     models = {c: load_model(args.models, c) for c in args.category
               if not (prompts and c in prompts.objects)}
-    found = perceive(frames, models, prompts=prompts, segmenter=segmenter,
+    found = perceive(frames, models, prompts=prompts, segmenter=segmenter, boxes=boxes,
                      modes=dict.fromkeys(names, args.pose), rng=args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     for name, target in targets.items():
@@ -94,6 +98,19 @@ def _perceive(args: argparse.Namespace) -> int:
     print(f"perceived {len(frames)} frames in {found.seconds:.2f} s; the cameras for 'skill "
           f"transfer': --cameras-from {args.frames} (or {cameras})")
     return 0
+
+
+def _box(text: str, categories: list[str]) -> tuple[str, np.ndarray]:
+    """A --box value CATEGORY=X0,Y0,Z0,X1,Y1,Z1 as (category, (2, 3) corners)."""
+    name, _, numbers = text.partition("=")
+    try:
+        corners = np.array([float(v) for v in numbers.split(",")])
+    except ValueError:
+        corners = np.zeros(0)
+    if name not in categories or corners.shape != (6,) or not np.isfinite(corners).all():
+        raise ValueError(f"--box takes CATEGORY=X0,Y0,Z0,X1,Y1,Z1 (a --category and six "
+                         f"numbers, metres), got {text!r}")
+    return name, corners.reshape(2, 3)
 
 
 def _segmenter(args: argparse.Namespace) -> PromptSegmenter | None:

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from partwarp.category import CategoryModel
 from partwarp.conventions import Mode, RandomLike, as_generator
@@ -64,33 +65,48 @@ class Perception:
 
 def perceive(frames: list[Frame], models: Mapping[str, CategoryModel] | None = None, *,
              prompts: Prompts | None = None, segmenter: PromptSegmenter | None = None,
+             boxes: Mapping[str, ArrayLike] | None = None,
              modes: Mapping[str, Mode] | None = None, rng: RandomLike = 0) -> Perception:
     """Find the objects in ``frames`` and label their parts. An object of ``prompts`` (clicks
     on its parts in one frame) is the cluster its clicks fall on, its parts labelled by
     ``segmenter`` (default :class:`~partwarp.perception.grow.RegionGrowing`) and carried to
-    every point; an object of ``models`` (object name -> its category's model) without prompts
-    is the cluster its model fits best, its parts labelled by the models. ``modes``: object
-    name -> how it may stand (default upright)."""
+    every point; an object of ``models`` (object name -> its category's model) is the cluster
+    holding most points inside its box in ``boxes`` (object name -> (2, 3) world corners lo,
+    hi), else the cluster its model fits best, its parts labelled by the models. ``modes``:
+    object name -> how it may stand (default upright)."""
     start = time.perf_counter()
     rng = as_generator(rng)
-    models = models or {}
+    models, boxes = models or {}, boxes or {}
     names = list(dict.fromkeys([*(prompts.objects if prompts else ()), *models]))
     if not names:
         raise ValueError("perception needs prompts or models naming the objects to find")
+    unmodelled = sorted(set(boxes) - set(models))
+    if unmodelled:
+        raise ValueError(f"objects named by a box need their category's model: {unmodelled}")
     modes = {n: (modes or {}).get(n, "upright") for n in names}
     viewpoints = np.array([f.position for f in frames])
     found = objects_on_table(fuse_frames(frames), rng)
     objects: dict[str, PerceivedObject] = {}
+
+    def take(index: int, name: str, by: str) -> ScenePoints:
+        if any(o.points is found[index] for o in objects.values()):
+            raise ValueError(f"the object that the {by} of {name!r} pick was already named "
+                             "otherwise")
+        return found[index]
+
     if prompts is not None:
         prompted = check_prompts(prompts, frames)
         for name, clicks in prompts.objects.items():
-            index = prompted_object(found, prompted, clicks, frames[prompted])
-            if any(o.points is found[index] for o in objects.values()):
-                raise ValueError(f"the prompts of {name!r} fall on an object already prompted "
-                                 "as another")
-            carried = label_by_prompts(frames, found[index], clicks, prompted,
+            cloud = take(prompted_object(found, prompted, clicks, frames[prompted]), name,
+                         "prompts")
+            carried = label_by_prompts(frames, cloud, clicks, prompted,
                                        segmenter or RegionGrowing())
-            objects[name] = PerceivedObject(found[index], carried, tuple(clicks))
+            objects[name] = PerceivedObject(cloud, carried, tuple(clicks))
+    for name, box in boxes.items():
+        cloud = take(_boxed(found, box, name), name, "box")
+        labels = label_by_models(models[name], cloud.points, viewpoints, mode=modes[name],
+                                 rng=rng)
+        objects[name] = PerceivedObject(cloud, labels, models[name].part_names)
     rest = {n: m for n, m in models.items() if n not in objects}
     if rest:
         free = [o for o in found if not any(o is p.points for p in objects.values())]
@@ -101,6 +117,17 @@ def perceive(frames: list[Frame], models: Mapping[str, CategoryModel] | None = N
                                      mode=modes[name], rng=rng, whole=whole)
             objects[name] = PerceivedObject(free[index], labels, rest[name].part_names)
     return Perception({n: objects[n] for n in names}, viewpoints, time.perf_counter() - start)
+
+
+def _boxed(found: list[ScenePoints], box: ArrayLike, name: str) -> int:
+    """The index of the object with most points inside ``box`` (lo, hi corners)."""
+    lo, hi = np.asarray(box, dtype=np.float64).reshape(2, 3)
+    if not (lo < hi).all():
+        raise ValueError(f"the box of {name!r} needs lo < hi on every axis, got {lo}, {hi}")
+    inside = [int(np.all((o.points >= lo) & (o.points <= hi), axis=1).sum()) for o in found]
+    if not inside or max(inside) == 0:
+        raise ValueError(f"no object's points lie in the box of {name!r} ({lo} to {hi})")
+    return int(np.argmax(inside))
 
 
 @dataclass(frozen=True)
