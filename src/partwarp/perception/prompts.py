@@ -36,7 +36,9 @@ FORMAT, VERSION = "partwarp.prompts", 1
 VISIBLE_TOL_M = 0.005  # a point this close to the prompted frame's depth was seen there
 SURFACE_NEIGHBOURS = 8  # the kNN graph that carries labels to the points no prompt saw ...
 SURFACE_CONCAVE = 16.0  # ... and how weak a concave fold makes its edges
-CLICK_MARGIN_PX = 2.0  # automatic clicks keep this far inside their part ...
+CLICK_MARGIN_PX = 2.0  # automatic clicks keep this far inside their part, near its middle
+CLICK_RIDGE = 0.5  # where it is (at least this deep compared with the deepest pixel near by:
+# a user clicks a part's face, not its outline, whose clicks let a handle take a cup's face) ...
 CLICK_APART_PX = 3.0  # ... and this far from any other part; the first in the part's middle,
 CLICK_MIDDLE = 0.8  # this deep inside it compared with its deepest pixel
 
@@ -248,7 +250,9 @@ def click_prompts(frame: Frame, object_name: str, parts: Sequence[str], k: int =
         if not mask.any():
             continue
         inside = ndimage.distance_transform_edt(mask)
+        near = ndimage.maximum_filter(inside, size=2 * int(inside.max()) + 1)
         ok = mask & (inside >= max(1.0, min(CLICK_MARGIN_PX, 0.5 * inside.max())))
+        ok &= inside >= CLICK_RIDGE * near
         others = anything & ~mask
         if others.any():
             apart = ok & (ndimage.distance_transform_edt(~others) > CLICK_APART_PX)
