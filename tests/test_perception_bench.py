@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 
 from partwarp.bench import BenchConfig, prepare, run_trial_details
-from partwarp.bench.observe import _noisy
+from partwarp.bench.observe import _click, _noisy
 from partwarp.bench.report import report_markdown
 from partwarp.bench.summary import summarize_perception
-from partwarp.perception import load_frames
+from partwarp.bench.trial import draw_pair
+from partwarp.perception import load_frames, perceive, score
+from partwarp.sim.cameras import render_frame, rndf_cameras
 from partwarp.sim.world import World
+from partwarp.tasks import get_task, sample_scene
 from partwarp.viz.objects import part_colors
 from partwarp.viz.panels import trial_panels
 
@@ -82,3 +85,17 @@ def test_frames_get_the_runs_depth_noise_and_dropped_pixels(perceived):
     assert abs(1 - noisy.valid.sum() / frame.valid.sum() - 0.1) < 0.01
     change = (noisy.depth - frame.depth)[both]
     assert 0.0015 < change.std() < 0.0021 and abs(change.mean()) < 1e-4  # a ray's, projected
+
+
+def test_clicks_on_the_cups_face_keep_the_handle_off_it():
+    # seed 0, trial 75 at 640 x 480: clicks spread to the cup's outline once let the handle's
+    # random walk take half the cup's face (accuracy 0.49)
+    task, rng = get_task("mug-on-rack"), np.random.default_rng([0, 75])
+    scene = sample_scene(*draw_pair(task, {}, "wide", rng), rng)
+    with World() as world:
+        bodies = {"child": world.spawn(scene.child, scene.child_pose, True),
+                  "parent": world.spawn(scene.parent, scene.parent_pose, True)}
+        frames = [render_frame(world, c, bodies, f"cam{i}")
+                  for i, c in enumerate(rndf_cameras((640, 480)))]
+    scored = score(perceive(frames, prompts=_click(frames, scene, rng)), frames)
+    assert scored.accuracy["child/cup"] > 0.99 and scored.accuracy["child/handle"] > 0.9
