@@ -21,6 +21,7 @@ from threadpoolctl import threadpool_limits
 
 from partwarp.category import CategoryModel, fit_object
 from partwarp.conventions import Mode, RandomLike, as_generator
+from partwarp.geometry import nearest_distances
 from partwarp.observation import Observation
 from partwarp.warp import Fit, FitOptions, fit_shape
 
@@ -87,7 +88,7 @@ def place_small_parts(main: np.ndarray, small: np.ndarray, up: np.ndarray,
     from. Moved together, the small parts keep their layout (a spout opposite a handle), which
     measured better on teapots than placing each alone."""
     centre = main.mean(0)
-    near_main = cKDTree(main).query(points)[0]
+    near_main = nearest_distances(points, main)
     unexplained = near_main > SMALL_PART_M
     if not unexplained.any():
         return small
@@ -132,7 +133,7 @@ def _nearest_part(points: np.ndarray, parts: Mapping[str, np.ndarray], names: Se
     distances = np.full((len(points), len(names)), np.inf)
     for i, name in enumerate(names):
         if name in parts:
-            distances[:, i] = cKDTree(parts[name]).query(points)[0]
+            distances[:, i] = nearest_distances(points, parts[name])
     out = np.argmin(distances, axis=1)
     unfitted = ~np.isfinite(distances).any(1)
     out[unfitted] = labels[unfitted]

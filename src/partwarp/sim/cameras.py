@@ -77,7 +77,7 @@ def render_frame(world: World, camera: Camera, bodies: Mapping[str, SimBody],
     points, seg, rgb = _render(world, camera)
     depth = transform_points(camera.extrinsics, points)[:, 2]
     depth[seg < 0] = 0.0
-    body_ids, links = seg & ((1 << _LINK_SHIFT) - 1), (seg >> _LINK_SHIFT) - 1
+    body_ids, links = _bodies_and_links(seg)
     names: list[str] = []
     truth = np.full(len(seg), -1, dtype=np.int64)
     for body_name, body in bodies.items():
@@ -136,7 +136,7 @@ def observe(world: World, cameras: Sequence[Camera], bodies: Sequence[SimBody],
         if drop > 0:
             keep &= noise.random(len(points)) >= drop
         points, seg = points[keep], seg[keep]
-        body_ids, links = seg & ((1 << _LINK_SHIFT) - 1), (seg >> _LINK_SHIFT) - 1
+        body_ids, links = _bodies_and_links(seg)
         for body_id, i in ids.items():
             mine = body_ids == body_id
             for link in np.unique(links[mine]):
@@ -145,6 +145,11 @@ def observe(world: World, cameras: Sequence[Camera], bodies: Sequence[SimBody],
     viewpoints = np.array([c.position for c in cameras]).reshape(-1, 3)
     return [Observation({part: np.concatenate(chunks) for part, chunks in g.items()}, viewpoints)
             for g in gathered]
+
+
+def _bodies_and_links(seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The body id and the link index (-1: base) that segmentation values ``seg`` name."""
+    return seg & ((1 << _LINK_SHIFT) - 1), (seg >> _LINK_SHIFT) - 1
 
 
 def _in_workspace(points: np.ndarray) -> np.ndarray:
