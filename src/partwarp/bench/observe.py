@@ -112,5 +112,4 @@ def _noisy(frame: Frame, config: BenchConfig, rng: np.random.Generator) -> Frame
     # a ray's length changes by the noise, its depth (camera z) in proportion
     depth[seen] += rng.normal(0.0, config.depth_noise_m, seen.sum()) * depth[seen] / rays
     depth[seen & (rng.random(depth.shape) < config.drop)] = 0.0
-    return Frame(frame.color, np.maximum(depth, 0.0), frame.intrinsics, frame.camera_to_world,
-                 frame.name, frame.truth, frame.truth_names)
+    return dataclasses.replace(frame, depth=np.maximum(depth, 0.0))
