@@ -1,8 +1,8 @@
 """Ray backend claims: Ray tasks give the process pool's rows, row for row, into the same
 results file (a run resumes across backends); a Ray worker killed mid-run costs only a retry of
 its trial; a sweep runs on Ray as on the pool; an unreachable cluster is refused before any
-work. One local Ray instance (2 CPUs)
-serves the module; the tests skip without Ray."""
+work; its workers are not niced below the process pool's. One local Ray instance (2 CPUs, started
+as the backend starts one) serves the module; the tests skip without Ray."""
 
 from __future__ import annotations
 
@@ -28,9 +28,13 @@ SMALL_MODELS = {"n_points": 1000, "cpd_points": 200}
 
 @pytest.fixture(scope="module", autouse=True)
 def ray_session():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield
-    ray.shutdown()
+    with RayBackend(workers=2):
+        yield
+
+
+def test_the_local_instances_workers_run_at_the_drivers_priority():
+    # Ray's default niceness (15) starves its workers beside any other load
+    assert ray.get(ray.remote(lambda: os.nice(0)).remote()) == os.nice(0)
 
 
 @pytest.fixture(scope="module")

@@ -23,6 +23,8 @@ from partwarp.bench.runner import WORKER_DIED, Job, run_job
 INSTALL = "pip install 'partwarp[ray]'"
 RETRIES = 3  # of a trial whose worker died
 CONNECT_TIMEOUT_S = 5.0
+WORKER_NICENESS = 0  # Ray's default, 15, starves its workers beside any other load: with
+# other jobs on a 2-core machine a 60-trial run took up to 4 times the pool's time
 
 # a Ray worker's bench: the object store's id of the bench it holds, and the bench
 _HELD: dict[str, Any] = {}
@@ -57,9 +59,10 @@ class RayBackend:
         if self.address not in (None, "auto"):
             check_reachable(self.address)
         try:
-            ray.init(address=self.address, num_cpus=None if self.address else self.workers,
-                     include_dashboard=False, log_to_driver=False,
-                     logging_level=logging.WARNING)
+            local: dict[str, Any] = {} if self.address else {
+                "num_cpus": self.workers, "_system_config": {"worker_niceness": WORKER_NICENESS}}
+            ray.init(address=self.address, include_dashboard=False, log_to_driver=False,
+                     logging_level=logging.WARNING, **local)
         except ConnectionError as exc:
             raise RuntimeError(f"cannot connect to Ray at {self.address}: {exc}") from None
         self._started = True
