@@ -204,6 +204,10 @@ UP, DOWN_AND_OUT, OUT, IN = ([0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [1.0, 0.0, 0.0],
     # a set clearly worse than another is not taken for being larger
     ({("cup",): 4.16, ("handle",): 1.2, ("cup", "handle"): 2.2},
      ((0.0051, IN), (0.0046, OUT)), ("handle",)),
+    # held over a mug to pour, the child touches nothing (as a watering can's spout and body,
+    # 1.45 times as far): only the closest pair places it, whatever the scores
+    ({("cup",): 1.0, ("handle",): 3.0, ("cup", "handle"): 1.1},
+     ((0.0285, UP), (0.0413, UP)), ("cup",)),
 ])
 def test_relation_selection_keeps_every_relation_that_holds_the_child(scores, contacts, chosen):
     pairs = [("child", "cup"), ("child", "handle")]

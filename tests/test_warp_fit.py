@@ -116,6 +116,26 @@ def test_free_tilt_fits_a_peg_steeper_than_any_in_training():
     assert tilted.chamfer_m < held.chamfer_m
 
 
+def test_stretch_fits_a_spout_twice_as_long_as_any_in_training():
+    # teapot spouts are 8-10 cm, a watering can's 18-22 cm with the same bore: a scale would
+    # fatten it, the warps of 5 teapot spouts cannot lengthen it
+    train = [t.parts["spout"].mesh for t in get_family("teapot").sample_many("train", 5, 0)]
+    model = train_shape_model(train, np.random.default_rng(0), n_points=800, cpd_points=150)
+    can = get_family("watering_can").sample("train", np.random.default_rng(1))
+    cloud = can.parts["spout"].mesh.sample(1000, seed=0)
+    tip, base = can.frames["spout_tip"][:3, 3], can.frames["spout_base"][:3, 3]
+    axis = (tip - base) / np.linalg.norm(tip - base)
+    fits = [fit_shape(model, cloud, rng=0, options=FitOptions(free_tilt=True, stretch_std=std))
+            for std in (None, 0.3)]
+    errors = [np.linalg.norm(max(f.points(model), key=lambda p: p @ axis) - tip) for f in fits]
+    # measured 21.5 mm held to the model's length, 3.7 mm stretched 1.9 times
+    assert errors[1] < 0.008 and errors[1] < errors[0] / 2, errors
+    assert fits[0].stretch == 1.0 and 1.6 < fits[1].stretch < 2.6, fits[1].stretch
+    assert fits[1].chamfer_m < fits[0].chamfer_m
+    local = model.generate_points(fits[1].latent)
+    assert np.allclose(fits[1].to_model(fits[1].to_world(local)), local)
+
+
 def test_free_space_pulls_back_a_peg_reconstructed_past_its_tip():
     # training pegs are 9-10.6 cm; the observed one is 6 cm. The one-sided Chamfer leaves the
     # model's longer peg unpunished beyond the tip; the cameras saw free space there

@@ -126,6 +126,13 @@ def line_distance(points: np.ndarray, origin: np.ndarray, direction: np.ndarray)
     return np.linalg.norm(v - np.outer(v @ d, d), axis=1)
 
 
+def principal_axis(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """(3,) unit direction of the largest spread of (n, 3) points, and how thin they are
+    across it (second / first singular value: 0 for a line, 1 for a round blob)."""
+    _, sv, vt = np.linalg.svd(points - points.mean(axis=0), full_matrices=False)
+    return vt[0], float(sv[1] / sv[0])
+
+
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     """Angle in radians of the rotation that takes ``R_a`` to ``R_b``."""
     cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0

@@ -35,7 +35,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import trimesh
 
-from partwarp.geometry import frame_from_axis
+from partwarp.geometry import frame_from_axis, principal_axis
 from partwarp.objects.opening import find_opening
 from partwarp.objects.revolution import fit_profile
 
@@ -121,7 +121,7 @@ def _rack(meshes: Mapping[str, trimesh.Trimesh]) -> tuple[Frames, Sizes]:
     trunk = _samples(meshes["trunk"])
     profile = fit_profile(trunk[:PROFILE_SAMPLES])
     points, faces = trimesh.sample.sample_surface(meshes["branch"], SAMPLES, seed=0)
-    axis = _principal_direction(points)
+    axis = principal_axis(points)[0]
     side = np.abs(meshes["branch"].face_normals[faces] @ axis) < SIDE_NORMAL
     on_axis, radius = _circle_across(points[side], axis)
     along = (points - on_axis) @ axis
@@ -158,7 +158,7 @@ def _vessel(meshes: Mapping[str, trimesh.Trimesh]) -> tuple[Frames, Sizes]:
         frames["lid_knob"] = frame_from_axis([*knob[:, :2].mean(axis=0), lid[:, 2].max()], UP)
     spout, faces = trimesh.sample.sample_surface(meshes["spout"], SAMPLES, seed=0)
     normals = meshes["spout"].face_normals[faces]
-    start = _principal_direction(spout)
+    start = principal_axis(spout)[0]
     if (spout.mean(axis=0)[:2] - center) @ start[:2] < 0:
         start = -start  # from the body outwards
     base, inwards = _tube_end(spout, normals, -start)
@@ -186,11 +186,6 @@ def _tube_end(points: np.ndarray, normals: np.ndarray, direction: np.ndarray
         tangent = refined if refined @ tangent > 0 else -refined
     reach = points @ tangent
     return points[reach >= reach.max() - END_BAND_M].mean(axis=0), tangent
-
-
-def _principal_direction(points: np.ndarray) -> np.ndarray:
-    """(3,) unit direction of the largest spread of (n, 3) points."""
-    return np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][0]
 
 
 def _circle_across(points: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, float]:

@@ -12,6 +12,11 @@ With A at its demonstrated final pose, the parent part's reconstructed points cl
 
 On new objects the two sides give two point sets whose rigid alignment (Kabsch) is the child's
 relative pose for this pair.
+
+Both sides ignore a fit's stretch (``FitOptions.stretch_std``): the points keep their distance
+from the stretched part's free end. A watering can's spout is about twice a teapot's; stretched,
+the points found near a teapot spout's middle would move with it and hold the cup there, 5-8 cm
+short of the can's tip (seed 1000, 8 trials), where the liquid leaves.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from partwarp.geometry import farthest_point_sampling, invert_pose, transform_points
+from partwarp.geometry import farthest_point_sampling
 from partwarp.warp import Fit, ShapeModel
 
 DELTA_M = 0.03  # interaction warping's contact distance
@@ -62,12 +67,12 @@ class InteractionPoints:
         """(m, 3) world positions of the virtual points on the fitted child part."""
         canonical = surface_points(model, fit.latent)
         local = (canonical[self.anchors] + self.offsets).mean(axis=1)
-        return transform_points(fit.pose, fit.scale * local)
+        return fit.to_world(local, stretch=False)
 
     def parent_points(self, model: ShapeModel, fit: Fit) -> np.ndarray:
         """(m, 3) world positions of the points on the fitted parent part."""
-        return transform_points(fit.pose, fit.scale * surface_points(model, fit.latent)
-                                [self.parent_indices])
+        return fit.to_world(surface_points(model, fit.latent)[self.parent_indices],
+                            stretch=False)
 
 
 def surface_points(model: ShapeModel, latent: np.ndarray) -> np.ndarray:
@@ -80,10 +85,10 @@ def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit,
                             *, delta: float = DELTA_M, max_points: int = MAX_POINTS,
                             k: int = K_ANCHORS) -> InteractionPoints | None:
     """Interaction points of a pair, ``child_fit`` posed at A's final pose; None without contact."""
-    parent_world = transform_points(parent_fit.pose, parent_fit.scale
-                                    * surface_points(parent_model, parent_fit.latent))
+    parent_world = parent_fit.to_world(surface_points(parent_model, parent_fit.latent),
+                                        stretch=False)
     child_local = surface_points(child_model, child_fit.latent)
-    child_world = transform_points(child_fit.pose, child_fit.scale * child_local)
+    child_world = child_fit.to_world(child_local, stretch=False)
     distances, nearest = cKDTree(child_world).query(parent_world, k=1)
     close = np.flatnonzero(distances < delta)
     if len(close) == 0:
@@ -93,7 +98,7 @@ def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit,
     side = (child_world[nearest[closest]] - parent_world[closest]).mean(axis=0)
     close = close[farthest_point_sampling(parent_world[close], max_points, rng)]
     # the parent points in the child model's frame, where the anchors live
-    local = transform_points(invert_pose(child_fit.pose), parent_world[close]) / child_fit.scale
+    local = child_fit.to_model(parent_world[close], stretch=False)
     _, anchors = cKDTree(child_local).query(local, k=min(k, len(child_local)))
     anchors = anchors.reshape(len(close), -1)
     offsets = local[:, None, :] - child_local[anchors]

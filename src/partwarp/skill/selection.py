@@ -19,6 +19,13 @@ handle, on the other hand, lies between the handle and the cup's wall, often fur
 wall: both are candidates, and the scores choose between them. This departs from the paper,
 which scores every pair within the interaction distance.
 
+A child that touched nothing (its closest pair more than ``HOVER_M`` apart: a vessel held over
+a mug to pour) is placed by its closest pair alone (and the pairs holding the parent from the
+other side): "about as close" means nothing for parts that are all far. A watering can's spout
+came 25.7-31.2 mm from the mug's cup, its body 41.3-44.2 mm, a ratio (1.4-1.6) that straddles
+``CONTACT_RATIO`` (4 demonstrations, seed 1000); the body's relation, a candidate on some, held
+the spout's tip 24-37 mm off the cup's centre on new cans.
+
 Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied and
 the largest of them wins (then the one whose pairs lie closest, then the lowest score): a set
 is given up only for one that transfers the demonstration onto itself clearly better. Measured
@@ -46,6 +53,8 @@ CONTACT_RATIO = 1.5  # pairs no further apart than this times the closest pair's
 # mug handle came 1.9-56 times as far as the rim; a hung mug's cup wall up to 5 times as far as
 # its handle, but always on the other side of the peg
 CONTACT_SLACK_M = 0.001
+HOVER_M = 0.015  # closest pair further apart than this: the child touched nothing. Touching
+# children came 0.3-5 mm close (bowls on mugs, mugs on pegs), pouring vessels 25-32 mm
 OPPOSITE_COS = -0.75  # sides at least this opposed (cosine) hold the parent part between them:
 # a mug's wall and handle about a peg -0.91 to -1.0, a bowl over a mug's rim and handle -0.58
 # to 0.95 (same 30 demonstrations)
@@ -97,6 +106,7 @@ def select_relations(pairs: Sequence[Pair], score: Callable[[RelationSet], float
 def touching_pairs(pairs: Sequence[Pair], contacts: Mapping[Pair, Contact]) -> list[Pair]:
     """The pairs whose parts touched (module docstring), in ``pairs`` order."""
     closest = min(pairs, key=lambda p: contacts[p].gap_m)
-    near = CONTACT_RATIO * (contacts[closest].gap_m + CONTACT_SLACK_M)
+    gap = contacts[closest].gap_m
+    near = gap if gap > HOVER_M else CONTACT_RATIO * (gap + CONTACT_SLACK_M)
     return [p for p in pairs if contacts[p].gap_m <= near
             or float(contacts[p].side @ contacts[closest].side) <= OPPOSITE_COS]

@@ -101,7 +101,7 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
     targets: dict[str, list[np.ndarray]] = {}
     for (c, _), T in poses.items():
         fit = child_fit.fits[c]
-        points = transform_points(fit.pose, fit.scale * surface_points(child_units[c], fit.latent))
+        points = fit.to_world(surface_points(child_units[c], fit.latent))
         targets.setdefault(c, []).append(transform_points(T, points))
     placement = fit_placement(observed, {c: np.concatenate(t) for c, t in targets.items()},
                               list(pairs.values()), list(poses.values()), rng,

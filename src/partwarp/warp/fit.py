@@ -36,17 +36,20 @@ from numpy.typing import ArrayLike
 from threadpoolctl import threadpool_limits
 
 from partwarp.conventions import Mode, RandomLike, as_generator, check_mode
-from partwarp.geometry import check_cloud, make_pose, transform_points
+from partwarp.geometry import check_cloud, invert_pose, make_pose, transform_points
 from partwarp.observation import as_viewpoints
 from partwarp.warp.coarse import Groups, coarse_align, start_rotations
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
-from partwarp.warp.refine import Problem, refine
+from partwarp.warp.refine import Problem, refine, stretched
 
 
 @dataclass(frozen=True)
 class Fit:
-    """The result of a fit: world points are ``pose @ (scale * model.generate_points(latent))``.
+    """The result of a fit: world points are ``pose @ (scale * model.generate_points(latent))``,
+    the points first stretched ``stretch`` times along the unit ``stretch_axis`` about
+    ``stretch_centre`` (model frame; ``FitOptions.stretch_std``); :meth:`to_world` applies it
+    all.
 
     ``latent`` (d,); ``pose`` (4, 4) object -> world; ``scale``: a float, or (3,) per model
     axis (``FitOptions.axis_scale``); ``cost``: the objective E at the optimum
@@ -66,21 +69,41 @@ class Fit:
     n_starts: int
     n_observed: int
     extra: dict = field(default_factory=dict)
+    stretch: float = 1.0
+    stretch_axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    stretch_centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def to_world(self, local: np.ndarray, stretch: bool = True) -> np.ndarray:
+        """Model-frame points (n, 3) of the warped shape, stretched (unless ``stretch`` is
+        False), scaled and posed."""
+        factor = self.stretch if stretch else 1.0
+        c = self.stretch_centre
+        return transform_points(self.pose,
+                                self.scale * (c + stretched(local - c, self.stretch_axis, factor)))
+
+    def to_model(self, world: np.ndarray, stretch: bool = True) -> np.ndarray:
+        """The inverse of :meth:`to_world`."""
+        factor = self.stretch if stretch else 1.0
+        c = self.stretch_centre
+        local = transform_points(invert_pose(self.pose), world) / self.scale
+        return c + stretched(local - c, self.stretch_axis, 1.0 / factor)
 
     def points(self, model: ShapeModel) -> np.ndarray:
         """The complete reconstructed surface (N, 3) in the world frame."""
-        return transform_points(self.pose, self.scale * model.generate_points(self.latent))
+        return self.to_world(model.generate_points(self.latent))
 
     def mesh(self, model: ShapeModel) -> trimesh.Trimesh:
         """The warped canonical mesh in the world frame."""
         mesh = model.generate_mesh(self.latent)
-        mesh.vertices = transform_points(self.pose, self.scale * mesh.vertices)
+        mesh.vertices = self.to_world(mesh.vertices)
         return mesh
 
     def to_dict(self) -> dict:
         """JSON-friendly record."""
         return {"latent": self.latent.tolist(), "pose": self.pose.tolist(),
-                "scale": np.asarray(self.scale).tolist(), "cost": self.cost,
+                "scale": np.asarray(self.scale).tolist(), "stretch": self.stretch,
+                "stretch_axis": self.stretch_axis.tolist(),
+                "stretch_centre": self.stretch_centre.tolist(), "cost": self.cost,
                 "chamfer_m": self.chamfer_m, "iterations": self.iterations, "time_s": self.time_s,
                 "mode": self.mode, "n_starts": self.n_starts, "n_observed": self.n_observed,
                 **self.extra}
@@ -167,23 +190,26 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
                                                     mode, opt)
     problem = Problem(model, x, groups, mode, opt, views)
     # every kept start gets a few steps, then only the cheapest goes on (most converge alike)
-    unit_scale = np.zeros(3 if opt.axis_scale else 1)  # log-scale
+    unit_size = np.zeros((3 if opt.axis_scale else 1) + (opt.stretch_std is not None))
     order = np.argsort(coarse_cost)[: opt.n_refine]
     poses = [(coarse_R[s], coarse_t[s]) for s in order]
     if mode == "any":
         poses += half_turns(mean_shape, *poses[0])
-    starts = [refine(problem, R, t, np.zeros(model.n_components), unit_scale,
+    starts = [refine(problem, R, t, np.zeros(model.n_components), unit_size,
                      opt.prune_iterations) for R, t in poses]
-    _, v, R, t, scale, _, pruned = min(starts, key=lambda result: result[0])
+    _, v, R, t, log_size, _, pruned = min(starts, key=lambda result: result[0])
     if opt.free_tilt:
         problem = Problem(model, x, groups, "any", opt, views, upright_start=R)
     # its best state is the new run's step 0, so the result is never worse
-    cost, v, R, t, scale, chamfer_m, iterations = refine(problem, R, t, v,
-                                                          np.log(np.atleast_1d(scale)),
-                                                          opt.max_iterations - pruned)
+    cost, v, R, t, log_size, chamfer_m, iterations = refine(problem, R, t, v, log_size,
+                                                             opt.max_iterations - pruned)
+    size = np.exp(log_size)
+    scale = size[:3].copy() if opt.axis_scale else float(size[0])
+    stretch = float(size[-1]) if opt.stretch_std is not None else 1.0
     return Fit(latent=v, pose=make_pose(R, t), scale=scale, cost=cost, chamfer_m=chamfer_m,
                iterations=pruned + iterations, time_s=time.perf_counter() - start_time, mode=mode,
-               n_starts=len(rotations), n_observed=len(x))
+               n_starts=len(rotations), n_observed=len(x), stretch=stretch,
+               stretch_axis=problem.main_axis, stretch_centre=problem.stretch_centre)
 
 
 def half_turns(shape: np.ndarray, R: np.ndarray,

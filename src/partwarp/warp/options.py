@@ -21,6 +21,9 @@ class FitOptions:
     sliding along flat surfaces in check); ``scale_std``: prior std of log-scale
     (``fit_scale=False`` fixes s = 1); ``axis_scale``: a scale per model axis (x, y, z), each
     with that prior, instead of one (interaction warping's fit scales each axis).
+    ``stretch_std``: prior std of the log-stretch along the mean shape's main axis (None: no
+    stretch); in :func:`~partwarp.category.fit_object` only the tilting parts stretch: a spout
+    or a peg whose length varies between objects more than its model can warp.
     With the positions of the cameras that made the cloud (``fit_shape``'s ``viewpoints``), model
     points that a camera would see (facing it and first along their ray) must also lie near
     observed points, with total weight ``visible_weight`` and the worst ``visible_trim`` dropped:
@@ -55,6 +58,7 @@ class FitOptions:
     fit_scale: bool = True
     scale_std: float = 0.05
     axis_scale: bool = False
+    stretch_std: float | None = None
     max_points: int = 500
     min_points: int = 10
     visible_weight: float = 1.0
@@ -89,6 +93,9 @@ class FitOptions:
         for name in ("tolerance", "robust_scale", "noise", "scale_std"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"FitOptions.{name} must be positive, got {getattr(self, name)!r}")
+        if self.stretch_std is not None and not self.stretch_std > 0:
+            raise ValueError(f"FitOptions.stretch_std must be positive or None, got "
+                             f"{self.stretch_std!r}")
         for name in ("point_weight", "prior_weight", "visible_weight", "roll_weight"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"FitOptions.{name} must be >= 0, got {getattr(self, name)!r}")

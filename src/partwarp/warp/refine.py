@@ -14,6 +14,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from partwarp.conventions import Mode
+from partwarp.geometry import principal_axis
 from partwarp.warp.coarse import Groups, match_points
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
@@ -35,9 +36,14 @@ class Problem:
         n = self.model.n_points
         self.base = self.model.points + self.model.mean[:n]  # (N, 3)
         self.comps = self.model.components[:, :n]  # (d, N, 3)
-        if self.upright_start is not None:  # the mean shape's main axis, in the world
-            centred = self.base - self.base.mean(axis=0)
-            self.roll_axis = self.upright_start @ np.linalg.svd(centred, full_matrices=False)[2][0]
+        centroid = self.base.mean(axis=0)
+        centred = self.base - centroid
+        axis = principal_axis(self.base)[0]  # model frame
+        self.main_axis = axis if centroid @ axis >= 0 else -axis  # away from the origin
+        # a stretch keeps the free end in place (a spout's tip: the origin is at the base)
+        self.stretch_centre = centroid + self.main_axis * float((centred @ self.main_axis).max())
+        if self.upright_start is not None:  # the roll prior's axis, in the world
+            self.roll_axis = self.upright_start @ self.main_axis
         if len(self.views):
             self.x_tree = cKDTree(self.x)
             # visibility is a coarse z-buffer: a subset of the model points is enough
@@ -47,13 +53,14 @@ class Problem:
             self.spacing = float(np.median(cKDTree(subset).query(subset, k=2)[0][:, 1]))
 
 
-def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s: np.ndarray,
+def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_size: np.ndarray,
             max_iterations: int):
-    """Damped Gauss-Newton over (latent, rotation, translation, log-scale) from one state;
-    ``log_s`` (1,), or (3,) per model axis (``FitOptions.axis_scale``).
+    """Damped Gauss-Newton over (latent, rotation, translation, log-scale, log-stretch) from
+    one state; ``log_size``: the log-scale (1,), or (3,) per model axis
+    (``FitOptions.axis_scale``), then with ``FitOptions.stretch_std`` the log-stretch along the
+    mean shape's main axis (``Problem.main_axis``, about ``Problem.stretch_centre``).
 
-    Returns (cost, latent, R, t, scale, chamfer_m, iterations) of the best state visited; the
-    scale a float, or (3,) per axis.
+    Returns (cost, latent, R, t, log_size, chamfer_m, iterations) of the best state visited.
     """
     model, x, mode, opt = problem.model, problem.x, problem.mode, problem.opt
     base, comps = problem.base, problem.comps
@@ -61,11 +68,16 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
     prior_diag = opt.prior_weight / model.variances
     best, previous = None, np.inf
     n_rot = 1 if mode == "upright" else 3
-    k = len(log_s)
+    stretching = opt.stretch_std is not None
+    k = len(log_size) - stretching  # scale entries
+    size_std = np.r_[np.full(k, opt.scale_std), [opt.stretch_std] * stretching]
+    u, c = problem.main_axis, problem.stretch_centre
     for it in range(max_iterations + 1):
-        s = np.exp(log_s)
+        s = np.exp(log_size[:k])
         y = base + np.tensordot(v, comps, axes=1)
-        q = s * y @ R.T
+        a = float(np.exp(log_size[k])) if stretching else 1.0
+        ys = c + stretched(y - c, u, a)
+        q = s * ys @ R.T
         obs, mod, w, dist = match_points(q + t, x, facing_groups(problem, q + t, R), opt.trim)
         chamfer_m = float(w @ dist)  # observed -> model only: the number callers judge by
         if len(problem.views):
@@ -75,10 +87,13 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
                                                obs, mod, w, opt, idx)
         r = q[mod] + t - x[obs]  # (m, 3)
         # the warp's effect on normals is ignored: canonical normals, rotated (and, scaled
-        # per axis, sheared as a surface's normals are)
-        normal = model.normals[mod] @ R.T if k == 1 else _unit(model.normals[mod] / s @ R.T)
+        # per axis or stretched, sheared as a surface's normals are)
+        normal = model.normals[mod]
+        if k > 1 or stretching:
+            normal = _unit(stretched(normal, u, 1.0 / a) / s)
+        normal = normal @ R.T
         r_plane = np.einsum("mi,mi->m", normal, r)
-        prior = prior_diag @ v**2 + opt.prior_weight * float(np.sum((log_s / opt.scale_std)**2))
+        prior = prior_diag @ v**2 + opt.prior_weight * float(np.sum((log_size / size_std)**2))
         if problem.upright_start is not None:
             roll = float(Rotation.from_matrix(R @ problem.upright_start.T).as_rotvec()
                          @ problem.roll_axis)
@@ -90,12 +105,15 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
         data = w @ (c2 * np.log1p(e / c2)) / opt.noise**2
         cost = float(data + prior)
         if best is None or cost < best[0]:
-            best = (cost, v.copy(), R.copy(), t.copy(), float(s[0]) if k == 1 else s.copy(),
-                    chamfer_m, it)
+            best = (cost, v.copy(), R.copy(), t.copy(), log_size.copy(), chamfer_m, it)
         if it == max_iterations or previous - cost < opt.tolerance * cost:
             break
         previous = cost
-        J = jacobian(q[mod], comps[:, mod], R, s, mode, opt.fit_scale, y[mod])  # (m, 3, p)
+        J = jacobian(q[mod], stretched(comps[:, mod], u, a), R, s, mode, opt.fit_scale,
+                     ys[mod])  # (m, 3, p)
+        if stretching:  # d/d(log a): the stretched share of each point, scaled and turned
+            j_stretch = a * ((y[mod] - c) @ u)[:, None] * ((s * u) @ R.T)  # (m, 3)
+            J = np.concatenate([J, j_stretch[:, :, None]], axis=2)
         J_plane = np.einsum("mi,mip->mp", normal, J)  # (m, p), normal held fixed
         wn = w / (1.0 + e / c2) / opt.noise**2  # IRLS weights of the Cauchy loss
         H = (J_plane * wn[:, None]).T @ J_plane
@@ -110,9 +128,11 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
                                                               problem.roll_axis)
             g[d:d + 3] += opt.roll_weight * roll * problem.roll_axis
         g[:d] += prior_diag * v
-        if opt.fit_scale:
-            H[-k:, -k:] += np.eye(k) * opt.prior_weight / opt.scale_std**2
-            g[-k:] += opt.prior_weight * log_s / opt.scale_std**2
+        sized = np.array([opt.fit_scale] * k + [True] * stretching)  # size entries fitted
+        n_size = int(sized.sum())
+        if n_size:
+            H[-n_size:, -n_size:] += np.diag(opt.prior_weight / size_std[sized]**2)
+            g[-n_size:] += opt.prior_weight * log_size[sized] / size_std[sized]**2
         H += 1e-3 * np.diag(np.diag(H)) + 1e-12 * np.eye(len(H))  # Levenberg damping
         delta = -np.linalg.solve(H, g)
         v = v + delta[:d]
@@ -120,9 +140,17 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_s:
         rotvec = np.array([0.0, 0.0, omega[0]]) if mode == "upright" else omega
         R = Rotation.from_rotvec(rotvec).as_matrix() @ R
         t = t + delta[d + n_rot:d + n_rot + 3]
-        if opt.fit_scale:
-            log_s = log_s + delta[-k:]
+        if n_size:
+            log_size = log_size.copy()
+            log_size[sized] += delta[-n_size:]
     return best
+
+
+def stretched(points: np.ndarray, axis: np.ndarray, factor: float) -> np.ndarray:
+    """``points`` (..., 3) with their component along the unit ``axis`` times ``factor``."""
+    if factor == 1.0:
+        return points
+    return points + (factor - 1.0) * (points @ axis)[..., None] * axis
 
 
 def facing_groups(problem: Problem, points: np.ndarray, R: np.ndarray) -> Groups:
