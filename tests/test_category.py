@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from partwarp.category import CategoryModel, fit_object, train_category
+from partwarp.category import CategoryModel, fit_object, slender, train_category
 from partwarp.geometry import make_pose, nearest_distances
 from partwarp.objects import get_family
 from partwarp.observation import Observation, orbit_camera
@@ -137,10 +137,21 @@ def test_the_camera_position_does_not_make_a_handle_fit_worse(mug_model, seed):
     assert errors[1] <= errors[0], errors
 
 
-def test_a_peg_steeper_than_any_in_training_is_fitted_at_its_tilt(mug_model):
+@pytest.fixture(scope="module")
+def rack_model(trainer) -> CategoryModel:
+    return trainer(get_family("rack").sample_many("train", 5, 0), np.random.default_rng(0),
+                   **TRAIN)
+
+
+def test_only_slender_parts_stretch(mug_model, rack_model):
+    # a peg's length varies more than 5 pegs warp; a handle's or a trunk's is warped well
+    assert slender(rack_model.parts["branch"]) and not slender(rack_model.parts["trunk"])
+    assert not any(slender(part) for part in mug_model.parts.values())
+
+
+def test_a_peg_steeper_than_any_in_training_is_fitted_at_its_tilt(mug_model, rack_model):
     assert mug_model.tilting == ()  # a handle's axis does not vary between mugs
-    racks = get_family("rack")
-    model = train_category(racks.sample_many("train", 5, 0), np.random.default_rng(0), **TRAIN)
+    racks, model = get_family("rack"), rack_model
     assert model.tilting == ("branch",)  # pegs 25-35 degrees steep in training
     errors = []
     for seed in range(3):
