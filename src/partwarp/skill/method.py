@@ -61,10 +61,13 @@ IW_RECIPE = Method("iw", "whole", False,
                    fit=FitOptions(n_refine=12, axis_scale=True, facing_margin=None),
                    surface_weight=0.0, n_train=10, dense_whole=True)
 
+# PSW's slender parts (a spout, a peg) stretch along their axis: a skill learned on teapots
+# reaches a watering can's spout tip, twice as far out (docs/pouring.md)
+PSW_FIT = FitOptions(stretch_std=0.3)
 METHODS: dict[str, Method] = {m.name: m for m in (
-    Method("psw", "labels", True),
-    Method("psw-all-pairs", "labels", False),  # ablation: no relation selection
-    Method("psw-no-labels", "parts", True),  # ablation: parts fitted without relational labels
+    Method("psw", "labels", True, fit=PSW_FIT),
+    Method("psw-all-pairs", "labels", False, fit=PSW_FIT),  # ablation: no relation selection
+    Method("psw-no-labels", "parts", True, fit=PSW_FIT),  # ablation: no relational labels
     IW_RECIPE,  # interaction warping: one unit per object, one pair
 )}
 
