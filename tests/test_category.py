@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from partwarp.category import CategoryModel, fit_object, slender, train_category
+from partwarp.category import CategoryModel, fit_object, train_category
 from partwarp.geometry import make_pose, nearest_distances
 from partwarp.objects import get_family
 from partwarp.observation import Observation, orbit_camera
@@ -14,6 +14,7 @@ from partwarp.observe import observe
 from partwarp.relations import LabelRule, find_adjacency, near_labels, part_labellings
 from partwarp.warp import fit_shape
 from partwarp.warp.evaluate import surface_chamfer
+from partwarp.warp.fit import slender
 
 TRAIN = dict(n_points=1000, cpd_points=200)
 

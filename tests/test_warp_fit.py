@@ -134,6 +134,14 @@ def test_stretch_fits_a_spout_twice_as_long_as_any_in_training():
     assert fits[1].chamfer_m < fits[0].chamfer_m
     local = model.generate_points(fits[1].latent)
     assert np.allclose(fits[1].to_model(fits[1].to_world(local)), local)
+    # a teapot's spout, which the warps explain: the stretched fit, no clearly better, is not
+    # kept (its stretch would be noise), and the rigid fit is the one without the option
+    teapot = get_family("teapot").sample("train", np.random.default_rng(7)).parts["spout"]
+    cloud = teapot.mesh.sample(1000, seed=0)
+    rigid, kept = (fit_shape(model, cloud, rng=0, options=FitOptions(free_tilt=True,
+                                                                      stretch_std=std))
+                   for std in (None, 0.3))
+    assert kept.stretch == 1.0 and np.array_equal(kept.latent, rigid.latent)
 
 
 def test_free_space_pulls_back_a_peg_reconstructed_past_its_tip():

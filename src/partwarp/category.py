@@ -51,8 +51,6 @@ Variant = Literal["labels", "parts", "whole"]
 VARIANTS: tuple[Variant, ...] = ("labels", "parts", "whole")
 _DENSE = 5000  # surface samples per part for adjacency and labels at training time
 ELONGATED = 0.5  # second / first singular value of a part's points below this: it has an axis
-SLENDER = 0.3  # second / first singular value below this: slender (spouts 0.1-0.23, pegs
-# 0.13-0.15; mugs' handles 0.39-0.46, racks' trunks 0.36-0.41)
 TILT_SPREAD_DEG = 5.0  # axes of a part this far apart across training objects: it tilts
 
 
@@ -180,12 +178,6 @@ def train_category(objects: Sequence[PartObject], rng: RandomLike = 0, *,
                          whole_parts.astype(np.int8), thresholds, rule, _tilting(dense, names))
 
 
-def slender(model: ShapeModel) -> bool:
-    """Whether a part model's mean shape is much longer than it is wide (a spout, a peg; not a
-    mug's handle or a rack's trunk): its length may vary more than its warps can stretch."""
-    return principal_axis(model.generate_points(None))[1] < SLENDER
-
-
 def _tilting(dense: Sequence[Mapping[str, np.ndarray]], names: Sequence[str]) -> tuple[str, ...]:
     """The elongated parts whose axis direction differs by more than ``TILT_SPREAD_DEG``
     between training objects (a rack's peg, a spout; not a mug's handle or a trunk)."""
@@ -242,8 +234,7 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
     Upright, the category's tilting parts (``CategoryModel.tilting``: a peg, a spout) are fitted
     with ``FitOptions.free_tilt``: their tilt varies between objects more than 5 training
     examples can warp (a rack's peg is 25-35 degrees steep in training, 10-60 degrees on
-    ``wide`` racks). Only slender parts (:func:`slender`) stretch (``FitOptions.stretch_std``).
-    With the cameras' positions every part's fit gets the free-space term.
+    ``wide`` racks). With the cameras' positions every part's fit gets the free-space term.
     """
     start = time.perf_counter()
     if variant not in VARIANTS:
@@ -257,6 +248,7 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
                          f"{list(model.part_names)}")
     rng = as_generator(rng)
     options = options or FitOptions()
+    tilted = dataclasses.replace(options, free_tilt=mode == "upright")
     observed = {n: c for n, c in clouds.items() if len(c) >= min_points}
     missing = tuple(n for n in model.part_names if n not in observed)
     if not observed:
@@ -266,8 +258,8 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
         check_cloud(cloud, f"the {model.category}'s {name} cloud")
     if variant == WHOLE:
         cloud = np.concatenate([observed[n] for n in model.part_names if n in observed])
-        whole = fit_shape(model.whole, cloud, mode=mode, rng=rng, viewpoints=views,
-                          options=dataclasses.replace(options, stretch_std=None))
+        whole = fit_shape(model.whole, cloud, mode=mode, rng=rng, options=options,
+                          viewpoints=views)
         return ObjectFit(model.category, variant, {WHOLE: whole}, missing,
                          time.perf_counter() - start)
     fits: dict[str, Fit] = {}
@@ -283,12 +275,10 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
             if observed_sets:
                 obs_labels = list(observed_sets.values())
                 model_labels = [model.labels[name][k] for k in observed_sets]
-        part_options = dataclasses.replace(
-            options, free_tilt=mode == "upright" if name in model.tilting else options.free_tilt,
-            stretch_std=options.stretch_std if slender(model.parts[name]) else None)
         fits[name] = fit_shape(model.parts[name], observed[name], mode=mode, rng=rng,
-                               options=part_options, viewpoints=views,
-                               observed_labels=obs_labels, model_labels=model_labels)
+                               options=tilted if name in model.tilting else options,
+                               viewpoints=views, observed_labels=obs_labels,
+                               model_labels=model_labels)
     return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
 
 

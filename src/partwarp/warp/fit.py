@@ -26,9 +26,10 @@ cost stalls.
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import trimesh
@@ -36,12 +37,24 @@ from numpy.typing import ArrayLike
 from threadpoolctl import threadpool_limits
 
 from partwarp.conventions import Mode, RandomLike, as_generator, check_mode
-from partwarp.geometry import check_cloud, invert_pose, make_pose, transform_points
+from partwarp.geometry import (
+    check_cloud,
+    invert_pose,
+    make_pose,
+    principal_axis,
+    transform_points,
+)
 from partwarp.observation import as_viewpoints
 from partwarp.warp.coarse import Groups, coarse_align, start_rotations
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
 from partwarp.warp.refine import Problem, refine, stretched
+
+SLENDER = 0.3  # second / first singular value below this: slender (spouts 0.1-0.23, pegs
+# 0.13-0.15; mugs' handles 0.39-0.46, racks' trunks 0.36-0.41)
+STRETCH_GAIN = 0.65  # a stretched fit replaces the rigid one below this share of its Chamfer.
+# Seen by the benchmark's cameras (seed 1000): can spouts by the teapot's model 0.36-0.54;
+# teapot spouts 0.90-0.98, rack pegs 0.77-1.05, whose stretch (0.79-1.31) was noise
 
 
 @dataclass(frozen=True)
@@ -151,7 +164,9 @@ def fit_shape(
     (world) of the cameras that made the cloud, if known (the free-space term of
     :class:`FitOptions`). ``observed_labels`` / ``model_labels``:
     optional sequences of integer label arrays, (n,) and (model.n_points,); see
-    :func:`label_groups`.
+    :func:`label_groups`. With ``FitOptions.stretch_std`` a :func:`slender` model is fitted
+    twice, from the same starts, rigid and stretched; the stretched fit is kept only if its
+    Chamfer is below ``STRETCH_GAIN`` times the rigid fit's.
     """
     start_time = time.perf_counter()
     opt = options or FitOptions()
@@ -175,7 +190,20 @@ def fit_shape(
 
     # the fit's matrices are small: BLAS threads only contend, most on a busy machine
     with threadpool_limits(limits=1, user_api="blas"):
-        return _fit(model, x, groups, mode, opt, views, rng, start_time)
+        same_starts = copy.deepcopy(rng)
+        fit = _fit(model, x, groups, mode, replace(opt, stretch_std=None), views, rng, start_time)
+        if opt.stretch_std is None or not slender(model):
+            return fit
+        longer = _fit(model, x, groups, mode, opt, views, same_starts, start_time)
+    # where the rigid fit explains the cloud about as well, a stretch only adds noise
+    return longer if longer.chamfer_m < STRETCH_GAIN * fit.chamfer_m else replace(
+        fit, time_s=longer.time_s)
+
+
+def slender(model: ShapeModel) -> bool:
+    """Whether a model's mean shape is much longer than it is wide (a spout, a peg; not a
+    mug's handle or a rack's trunk): its length may vary more than its warps can stretch."""
+    return principal_axis(model.generate_points(None))[1] < SLENDER
 
 
 def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitOptions,
