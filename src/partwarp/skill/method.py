@@ -61,8 +61,8 @@ IW_RECIPE = Method("iw", "whole", False,
                    fit=FitOptions(n_refine=12, axis_scale=True, facing_margin=None),
                    surface_weight=0.0, n_train=10, dense_whole=True)
 
-# PSW's slender parts (a spout, a peg) stretch along their axis: a skill learned on teapots
-# reaches a watering can's spout tip, twice as far out (docs/pouring.md)
+# PSW's slender parts (a spout, a peg) may stretch along their axis: a skill learned on
+# teapots reaches a watering can's spout tip, twice as far out (docs/pouring.md)
 PSW_FIT = FitOptions(stretch_std=0.3)
 METHODS: dict[str, Method] = {m.name: m for m in (
     Method("psw", "labels", True, fit=PSW_FIT),

@@ -22,9 +22,9 @@ class FitOptions:
     (``fit_scale=False`` fixes s = 1); ``axis_scale``: a scale per model axis (x, y, z), each
     with that prior, instead of one (interaction warping's fit scales each axis).
     ``stretch_std``: prior std of the log-stretch along the mean shape's main axis (None: no
-    stretch), about its free end; in :func:`~partwarp.category.fit_object` only slender parts
-    stretch (``category.slender``): a spout or a peg whose length varies between objects more
-    than its model can warp.
+    stretch), about its free end, for slender models only (a spout or a peg, whose length may
+    vary more than its warps can follow), kept where it explains the cloud clearly better
+    (:func:`~partwarp.warp.fit_shape`).
     With the positions of the cameras that made the cloud (``fit_shape``'s ``viewpoints``), model
     points that a camera would see (facing it and first along their ray) must also lie near
     observed points, with total weight ``visible_weight`` and the worst ``visible_trim`` dropped:
