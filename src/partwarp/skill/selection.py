@@ -23,8 +23,9 @@ A child that touched nothing (its closest pair more than ``HOVER_M`` apart: a ve
 a mug to pour) is placed by its closest pair alone (and the pairs holding the parent from the
 other side): "about as close" means nothing for parts that are all far. A watering can's spout
 came 25.7-31.2 mm from the mug's cup, its body 41.3-44.2 mm, a ratio (1.4-1.6) that straddles
-``CONTACT_RATIO`` (4 demonstrations, seed 1000); the body's relation, a candidate on some, held
-the spout's tip 24-37 mm off the cup's centre on new cans.
+``CONTACT_RATIO`` (4 demonstrations, seed 1000). Where the body's relation was chosen (one of 4
+demonstrations, seed 1001), it held the spout's tip 38-63 mm off the cup's centre on 5 new cans
+(no pour reached the cup); the spout's relation alone, 2-24 mm (3 of 5 poured into it).
 
 Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied and
 the largest of them wins (then the one whose pairs lie closest, then the lowest score): a set
