@@ -263,8 +263,8 @@ def test_users_object_folders_run_end_to_end(tmp_path, world):
     from partwarp.objects.importing import load_objects
     from partwarp.objects.saved import save_object
 
-    # a wide test mug that PSW hangs (2.2 mm off; those of seeds 5, 6 and 11 clip the peg)
-    for name, dist, n, seed in (("train", "train", 3, 0), ("test", "wide", 1, 8)):
+    # a wide test mug that PSW hangs (the one of seed 5 clips the peg by 4 mm)
+    for name, dist, n, seed in (("train", "train", 3, 0), ("test", "wide", 1, 6)):
         for i, mug in enumerate(get_family("mug").sample_many(dist, n, seed)):
             save_object(mug, tmp_path / name / f"mug_{i}")
     train, test = (load_objects(tmp_path / name, "mug") for name in ("train", "test"))
