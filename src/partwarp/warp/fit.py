@@ -190,9 +190,10 @@ def fit_shape(
 
     # the fit's matrices are small: BLAS threads only contend, most on a busy machine
     with threadpool_limits(limits=1, user_api="blas"):
-        same_starts = copy.deepcopy(rng)
+        stretching = opt.stretch_std is not None and slender(model)
+        same_starts = copy.deepcopy(rng) if stretching else rng
         fit = _fit(model, x, groups, mode, replace(opt, stretch_std=None), views, rng, start_time)
-        if opt.stretch_std is None or not slender(model):
+        if not stretching:
             return fit
         longer = _fit(model, x, groups, mode, opt, views, same_starts, start_time)
     # where the rigid fit explains the cloud about as well, a stretch only adds noise
