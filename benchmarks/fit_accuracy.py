@@ -39,8 +39,9 @@ import numpy as np
 from common import header, random_pose, write_lines
 from threadpoolctl import threadpool_limits
 
-from partwarp.category import CategoryModel, fit_object, train_category
+from partwarp.category import CategoryModel, train_category
 from partwarp.geometry import rotation_angle
+from partwarp.object_fit import fit_object
 from partwarp.objects import PartObject, get_family
 from partwarp.objects.importing import import_mesh
 from partwarp.observation import Observation

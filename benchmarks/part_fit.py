@@ -4,7 +4,7 @@ Mugs and racks from the ``wide`` distribution, seen by one virtual depth camera 
 a random upright pose, from a random side ("random") and from the side away from the handle /
 branch so that part is mostly hidden behind the cup / trunk ("hidden": camera 120-170 degrees
 off the part's azimuth; views where the part is not seen at all are counted and skipped). The
-three variants of :func:`partwarp.category.fit_object` fit the identical views.
+three variants of :func:`partwarp.object_fit.fit_object` fit the identical views.
 
 Per variant: attached-part (handle / branch) position error = distance between the centroids
 of the reconstructed and the true complete part (mm); orientation error = angle between the
@@ -31,8 +31,9 @@ from common import header, write_lines
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
-from partwarp.category import CategoryModel, fit_object, train_category
+from partwarp.category import CategoryModel, train_category
 from partwarp.geometry import chamfer, make_pose
+from partwarp.object_fit import fit_object
 from partwarp.objects import get_family
 from partwarp.observe import observe, orbit_camera
 from partwarp.relations import near_labels

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from partwarp.category import CategoryModel, fit_object, train_category
-from partwarp.geometry import make_pose, nearest_distances
+from partwarp.category import CategoryModel, train_category
+from partwarp.geometry import make_pose, nearest_distances, rotation_angle
+from partwarp.object_fit import fit_object
 from partwarp.objects import get_family
 from partwarp.observation import Observation, orbit_camera
 from partwarp.observe import observe
@@ -138,6 +139,26 @@ def test_the_camera_position_does_not_make_a_handle_fit_worse(mug_model, seed):
     assert errors[1] <= errors[0], errors
 
 
+def test_tilted_mugs_get_their_handles_the_right_way_up_from_the_cup(mug_model):
+    # a handle's C looks alike top for bottom. Of these 12 views in random rotations, 9 show
+    # the handle; fitted on its own (variant "parts") 7 of those 9 handles came out turned by
+    # 140-180 degrees, fitted upright in the cup's frame 2 (one where the cup itself was fitted
+    # upside down, one with 45 handle points)
+    errors = []
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        mug = get_family("mug").sample("train", rng)
+        pose = make_pose(Rotation.random(random_state=rng), [0.4, -0.2, 0.2])
+        world = mug.transformed(pose)
+        camera = orbit_camera(pose[:3, 3], 0.5, rng.uniform(0, 360), 25, width=1280, height=960)
+        seen = observe({n: p.mesh for n, p in world.parts.items()}, camera, rng, max_points=1000)
+        if len(seen.clouds.get("handle", ())) < 10:
+            continue  # hidden behind the cup
+        handle = fit_object(mug_model, seen, mode="any", variant="labels", rng=0).fits["handle"]
+        errors.append(np.degrees(rotation_angle(handle.pose[:3, :3], pose[:3, :3])))
+    assert len(errors) == 9 and sum(e < 20.0 for e in errors) >= 7, np.round(errors, 1)
+
+
 @pytest.fixture(scope="module")
 def rack_model(trainer) -> CategoryModel:
     return trainer(get_family("rack").sample_many("train", 5, 0), np.random.default_rng(0),
@@ -204,7 +225,7 @@ def test_a_degenerate_part_cloud_is_refused_by_name_before_any_part_is_fitted(mu
                                                                             monkeypatch):
     clouds = get_family("mug").sample("train", np.random.default_rng(4)).sample_points(
         600, np.random.default_rng(5))
-    monkeypatch.setattr("partwarp.category.fit_shape", None)  # no part may be fitted first
+    monkeypatch.setattr("partwarp.object_fit.fit_shape", None)  # no part may be fitted first
     with pytest.raises(ValueError, match="the mug's handle cloud is degenerate"):
         fit_object(mug_model, {**clouds, "handle": np.tile(clouds["handle"][:1], (50, 1))})
     with pytest.raises(ValueError, match="the mug's cup cloud spans .* millimetres"):

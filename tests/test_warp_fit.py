@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import trimesh
 from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import chamfer, check_cloud, make_pose, rotation_angle, transform_points
@@ -10,6 +11,7 @@ from partwarp.objects.rack import RackParams, build_rack
 from partwarp.observation import Camera, fuse, orbit_camera
 from partwarp.observe import observe
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
+from partwarp.warp.coarse import coarse_align
 from partwarp.warp.evaluate import surface_chamfer
 
 
@@ -258,3 +260,22 @@ def test_a_cup_in_any_pose_seen_from_above_is_not_fitted_upside_down():
                         viewpoints=seen.viewpoints)
         errors.append(np.degrees(np.arccos(np.clip(fit.pose[:3, 2] @ up, -1.0, 1.0))))
     assert max(errors) < 20.0, errors
+
+
+def test_any_pose_starts_turn_a_tilted_mug_30_degrees_towards_its_pose():
+    # 30 degrees is about the icosahedral starts' largest gap. In its 8 steps point-to-point ICP
+    # slid along the cup's walls and ended 12-25 degrees off on these tilts; the point-to-plane
+    # steps end 0-8.4 degrees off, where the refinement takes over
+    mug = get_family("mug").sample("train", np.random.default_rng(3)).mesh()
+    points, faces = trimesh.sample.sample_surface(mug, 3000, seed=0)
+    normals = mug.face_normals[faces]
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        azimuth = rng.uniform(0, 2 * np.pi)
+        axis = np.array([np.cos(azimuth), np.sin(azimuth), 0.0])  # a tilt
+        turn = Rotation.from_rotvec(np.radians(30.0) * axis).as_matrix()
+        seen = points[points[:, 0] > -0.01] @ turn.T + [0.4, 0.0, 0.2]  # one side of the mug
+        R, _, _ = coarse_align(points, normals, seen[rng.permutation(len(seen))[:150]],
+                               [(np.arange(150), np.arange(len(points)))], np.eye(3)[None],
+                               "any", FitOptions())
+        assert np.degrees(rotation_angle(R[0], turn)) < 10.0

@@ -19,21 +19,18 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
-import trimesh
 from tqdm import tqdm
 
-from partwarp.conventions import Mode, OutputExistsError, RandomLike, as_generator
+from partwarp.conventions import OutputExistsError, RandomLike, as_generator
 from partwarp.fileformat import load_arrays, parse_header, write_arrays
-from partwarp.geometry import check_cloud, nearest_distances, principal_axis
+from partwarp.geometry import nearest_distances, principal_axis
 from partwarp.objects.base import PartObject
-from partwarp.observation import Observation
 from partwarp.relations import (
     LabelRule,
     find_adjacency,
@@ -41,7 +38,7 @@ from partwarp.relations import (
     part_thresholds,
     partners,
 )
-from partwarp.warp import Fit, FitOptions, ModelFileError, ShapeModel, fit_shape, train_shape_model
+from partwarp.warp import ModelFileError, ShapeModel, train_shape_model
 from partwarp.warp.model import CPD_POINTS
 
 FORMAT_NAME = "partwarp.category"
@@ -193,93 +190,4 @@ def _tilting(dense: Sequence[Mapping[str, np.ndarray]], names: Sequence[str]) ->
     return tuple(tilting)
 
 
-@dataclass(frozen=True)
-class ObjectFit:
-    """Fits of every observed part (or of the whole object, variant ``whole``).
-
-    ``fits``: part name (or ``"whole"``) -> :class:`~partwarp.warp.Fit`; ``missing``: parts
-    the observation did not contain (reported, not fitted).
-    """
-
-    category: str
-    variant: str
-    fits: Mapping[str, Fit]
-    missing: tuple[str, ...]
-    time_s: float
-
-    def part_points(self, model: CategoryModel) -> dict[str, np.ndarray]:
-        """Complete reconstructed points (world frame) per part."""
-        if self.variant == WHOLE:
-            points = self.fits[WHOLE].points(model.whole)
-            return {n: points[model.whole_parts == i] for i, n in enumerate(model.part_names)}
-        return {n: fit.points(model.parts[n]) for n, fit in self.fits.items()}
-
-    def part_meshes(self, model: CategoryModel) -> dict[str, trimesh.Trimesh]:
-        """Warped meshes (world frame) per fitted part, or ``{"whole": mesh}``."""
-        if self.variant == WHOLE:
-            return {WHOLE: self.fits[WHOLE].mesh(model.whole)}
-        return {n: fit.mesh(model.parts[n]) for n, fit in self.fits.items()}
-
-
-def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray | None], *,
-               mode: Mode = "upright", variant: Variant = "labels", rng: RandomLike = 0,
-               options: FitOptions | None = None, min_points: int = 10) -> ObjectFit:
-    """Fit the parts of one observed object: ``seen``, its segmented cloud (an
-    :class:`~partwarp.observation.Observation`, or bare clouds part -> (n, 3) with the cameras
-    unknown).
-
-    A part whose cloud is absent or has fewer than ``min_points`` points is reported in
-    ``missing``; its relations are left out of its neighbours' objectives. The height label is
-    only used upright (in any pose the world z says nothing about the object's z).
-    Upright, the category's tilting parts (``CategoryModel.tilting``: a peg, a spout) are fitted
-    with ``FitOptions.free_tilt``: their tilt varies between objects more than 5 training
-    examples can warp (a rack's peg is 25-35 degrees steep in training, 10-60 degrees on
-    ``wide`` racks). With the cameras' positions every part's fit gets the free-space term.
-    """
-    start = time.perf_counter()
-    if variant not in VARIANTS:
-        raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
-    if not isinstance(seen, Observation):
-        seen = Observation({n: c for n, c in seen.items() if c is not None})
-    clouds, views = seen.clouds, seen.viewpoints
-    unknown = sorted(set(clouds) - set(model.part_names))
-    if unknown:
-        raise ValueError(f"{model.category} has no part(s) {unknown}; its parts are "
-                         f"{list(model.part_names)}")
-    rng = as_generator(rng)
-    options = options or FitOptions()
-    tilted = dataclasses.replace(options, free_tilt=mode == "upright")
-    observed = {n: c for n, c in clouds.items() if len(c) >= min_points}
-    missing = tuple(n for n in model.part_names if n not in observed)
-    if not observed:
-        raise ValueError(f"the observation holds no part of the {model.category} with at least "
-                         f"{min_points} points")
-    for name, cloud in observed.items():  # every part, before any is fitted
-        check_cloud(cloud, f"the {model.category}'s {name} cloud")
-    if variant == WHOLE:
-        cloud = np.concatenate([observed[n] for n in model.part_names if n in observed])
-        whole = fit_shape(model.whole, cloud, mode=mode, rng=rng, options=options,
-                          viewpoints=views)
-        return ObjectFit(model.category, variant, {WHOLE: whole}, missing,
-                         time.perf_counter() - start)
-    fits: dict[str, Fit] = {}
-    for name in model.part_names:
-        if name not in observed:
-            continue
-        obs_labels = model_labels = None
-        if variant == "labels":
-            present = [n for n in partners(model.adjacency, name) if n in observed]
-            observed_sets = part_labellings(
-                observed, name, present, model.rule, with_height=mode == "upright",
-                thresholds=model.thresholds[name] if model.rule.calibrated else None)
-            if observed_sets:
-                obs_labels = list(observed_sets.values())
-                model_labels = [model.labels[name][k] for k in observed_sets]
-        fits[name] = fit_shape(model.parts[name], observed[name], mode=mode, rng=rng,
-                               options=tilted if name in model.tilting else options,
-                               viewpoints=views, observed_labels=obs_labels,
-                               model_labels=model_labels)
-    return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
-
-
-__all__ = ["VARIANTS", "CategoryModel", "ObjectFit", "fit_object", "train_category"]
+__all__ = ["CategoryModel", "train_category"]

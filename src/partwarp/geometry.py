@@ -139,6 +139,14 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     return float(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
+def skew(p: np.ndarray) -> np.ndarray:
+    """(m, 3) -> (m, 3, 3) cross-product matrices [p]x (``skew(p) @ v == cross(p, v)``)."""
+    z = np.zeros(len(p))
+    return np.stack([np.stack([z, -p[:, 2], p[:, 1]], 1),
+                     np.stack([p[:, 2], z, -p[:, 0]], 1),
+                     np.stack([-p[:, 1], p[:, 0], z], 1)], 1)
+
+
 def kabsch(source: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None
            ) -> np.ndarray:
     """Rigid pose (no scale, reflection-safe) minimising sum w ||T(source) - target||² over

@@ -3,7 +3,7 @@
 One :class:`Camera` serves both renderers, the virtual depth camera
 (:func:`partwarp.observe.observe`) and the simulator's RGB-D cameras
 (:func:`partwarp.sim.cameras.observe`); both return :class:`Observation` objects, which the fits
-(:func:`partwarp.category.fit_object`, :func:`partwarp.warp.fit.fit_shape`) and skills take as
+(:func:`partwarp.object_fit.fit_object`, :func:`partwarp.warp.fit.fit_shape`) and skills take as
 data. Camera positions are data, not solver settings: they travel with the clouds they made.
 
 Conventions: world frame +z up, metres. A camera's ``extrinsics`` map world to camera

@@ -19,9 +19,10 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 from threadpoolctl import threadpool_limits
 
-from partwarp.category import CategoryModel, fit_object
+from partwarp.category import CategoryModel
 from partwarp.conventions import Mode, RandomLike, as_generator
 from partwarp.geometry import nearest_distances
+from partwarp.object_fit import fit_object
 from partwarp.observation import Observation
 from partwarp.warp import Fit, FitOptions, fit_shape
 

@@ -23,7 +23,7 @@ from partwarp.warp import FitOptions, ShapeModel
 class Method:
     """A configuration of the pipeline: how objects are fitted and whether relations are chosen.
 
-    ``variant``: :func:`partwarp.category.fit_object`'s (``labels``, ``parts``, ``whole``);
+    ``variant``: :func:`partwarp.object_fit.fit_object`'s (``labels``, ``parts``, ``whole``);
     ``select``: search the salient relation set (else keep every pair with contact);
     ``fit``: the settings of every fit of its units, in learning and in transfers;
     ``surface_weight``: the observed surfaces' share of the final pose fit

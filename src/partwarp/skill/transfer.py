@@ -9,9 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from partwarp.category import CategoryModel, ObjectFit, fit_object
+from partwarp.category import CategoryModel
 from partwarp.conventions import Mode, RandomLike, as_generator
 from partwarp.geometry import kabsch, transform_points
+from partwarp.object_fit import ObjectFit, fit_object
 from partwarp.observation import Observation, as_observation
 from partwarp.skill.interaction import (
     InteractionPoints,

@@ -1,7 +1,7 @@
 """The fit's first stage: many rigid starts aligned at once against the mean shape.
 
-Vectorised trimmed ICP over all starts with closed-form updates (Kabsch, or a yaw Procrustes
-upright), plus the nearest-point matching within match groups that both stages share.
+Vectorised trimmed ICP over all starts (a yaw Procrustes upright, a point-to-plane Gauss-Newton
+step in any pose), plus the nearest-point matching within match groups that both stages share.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from partwarp.conventions import Mode
+from partwarp.geometry import skew
 from partwarp.warp.options import FitOptions
 
 Groups = list[tuple[np.ndarray, np.ndarray]]
@@ -55,18 +56,25 @@ def match_points(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float)
             np.concatenate(d_all))
 
 
-def coarse_align(shape: np.ndarray, x: np.ndarray, groups: Groups, rotations: np.ndarray,
-                  mode: Mode, opt: FitOptions):
-    """Vectorised trimmed ICP of the mean shape from S start rotations.
+def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: Groups,
+                 rotations: np.ndarray, mode: Mode, opt: FitOptions):
+    """Vectorised trimmed ICP of the mean shape (N, 3), with its normals, from S start rotations.
 
-    Returns rotations (S, 3, 3), translations (S, 3) and the weighted mean squared residual (S,).
+    Upright, each step is the closed-form yaw Procrustes of the point-to-point matches. In any
+    pose it is one Gauss-Newton step of the point-to-plane residual plus ``point_weight`` times
+    the point-to-point one (as the refinement's), linearised about the matches' centroid:
+    point-to-point ICP slides along a cup's smooth walls and, from the 60 starts' 30 degrees
+    off, did not reach the right turn in 8 steps. Upright, the point-to-point optimum is the
+    better start for what the refinement's point-to-plane objective hardly sees (a cup's yaw
+    against its labels, a peg's slide along its axis). Returns rotations (S, 3, 3),
+    translations (S, 3) and the weighted mean squared point distance (S,), the starts' ranking.
     """
     trees = [kd_tree(shape[mod]) for _, mod in groups]
     R = rotations.copy()
     t = x.mean(0) - np.einsum("sij,j->si", R, shape.mean(0))
     n_groups = len(groups)
     for it in range(opt.coarse_iterations + 1):
-        src, dst, wts, cost = [], [], [], 0.0
+        src, src_n, dst, wts, cost = [], [], [], [], 0.0
         for (obs, mod), tree in zip(groups, trees, strict=True):
             # observed points in each start's model frame: R^T (x - t), (S, m, 3)
             z = np.einsum("sji,smj->smi", R, x[obs][None] - t[:, None])
@@ -75,33 +83,56 @@ def coarse_align(shape: np.ndarray, x: np.ndarray, groups: Groups, rotations: np
             n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(obs))))
             kept = np.argsort(d, axis=1)[:, :n_keep]
             cost = cost + (np.take_along_axis(d, kept, 1) ** 2).mean(1) / n_groups
-            src.append(shape[mod][np.take_along_axis(j, kept, 1)])
+            matched = np.take_along_axis(j, kept, 1)
+            src.append(shape[mod][matched])
+            src_n.append(normals[mod][matched])
             dst.append(x[obs][kept])
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:
             return R, t, cost
-        R, t = weighted_rigid(np.concatenate(src, 1), np.concatenate(dst, 1),
-                               np.concatenate(wts), mode)
+        matched, w = np.concatenate(src, 1), np.concatenate(wts)
+        if mode == "upright":
+            R, t = weighted_rigid(matched, np.concatenate(dst, 1), w)
+        else:
+            R, t = plane_step(matched, np.concatenate(src_n, 1), np.concatenate(dst, 1), w, R, t,
+                              opt.point_weight)
     raise AssertionError("unreachable")
 
 
-def weighted_rigid(a: np.ndarray, b: np.ndarray, w: np.ndarray, mode: Mode):
-    """Batched weighted least-squares rigid maps a -> b; a, b (S, m, 3), w (m,) summing to 1.
+def plane_step(y: np.ndarray, n0: np.ndarray, x: np.ndarray, w: np.ndarray, R: np.ndarray,
+               t: np.ndarray, point_weight: float):
+    """One batched Gauss-Newton step (SE(3)) of model points ``y`` (S, m, 3) with normals ``n0``
+    onto observed ``x`` (S, m, 3), weights ``w`` (m,): the new (R, t)."""
+    p = np.einsum("sij,smj->smi", R, y) + t[:, None]
+    n = np.einsum("sij,smj->smi", R, n0)
+    centre = np.einsum("m,smi->si", w, x)
+    q = p - centre[:, None]
+    r = p - x
+    # unknowns: the turn, then the translation; point-to-plane rows [q x n, n], point-to-point
+    # rows [-[q]_x, I]
+    J_plane = np.concatenate([np.cross(q, n), n], axis=2)  # (S, m, 6)
+    J_point = np.concatenate([-skew(q.reshape(-1, 3)).reshape(q.shape + (3,)),
+                              np.broadcast_to(np.eye(3), q.shape + (3,))], axis=3)  # (S, m, 3, 6)
+    r_plane = np.einsum("smi,smi->sm", n, r)
+    H = (np.einsum("m,smk,sml->skl", w, J_plane, J_plane)
+         + point_weight * np.einsum("m,smik,smil->skl", w, J_point, J_point))
+    g = (np.einsum("m,smk,sm->sk", w, J_plane, r_plane)
+         + point_weight * np.einsum("m,smik,smi->sk", w, J_point, r))
+    H += 1e-9 * np.eye(6)  # a start matched to one flat patch is rank-deficient
+    step = -np.linalg.solve(H, g[..., None])[..., 0]
+    turn = Rotation.from_rotvec(step[:, :3]).as_matrix()
+    R_new = np.einsum("sij,sjk->sik", turn, R)
+    t_new = np.einsum("sij,sj->si", turn, t - centre) + centre + step[:, 3:]
+    return R_new, t_new
 
-    Upright: rotation about z only (2-D Procrustes); any: Kabsch with reflection guard.
-    """
+
+def weighted_rigid(a: np.ndarray, b: np.ndarray, w: np.ndarray):
+    """Batched weighted least-squares maps a -> b turning about z only (2-D Procrustes); a, b
+    (S, m, 3), w (m,) summing to 1."""
     mu_a, mu_b = np.einsum("m,smi->si", w, a), np.einsum("m,smi->si", w, b)
     ac, bc = a - mu_a[:, None], b - mu_b[:, None]
     H = np.einsum("m,smi,smj->sij", w, ac, bc)
-    if mode == "upright":
-        theta = np.arctan2(H[:, 0, 1] - H[:, 1, 0], H[:, 0, 0] + H[:, 1, 1])
-        R = yaw_matrices(theta)
-    else:
-        U, _, Vt = np.linalg.svd(H)
-        sign = np.sign(np.linalg.det(np.einsum("sji,skj->sik", Vt, U)))
-        D = np.tile(np.eye(3), (len(H), 1, 1))
-        D[:, 2, 2] = sign
-        R = np.einsum("sji,sjk,slk->sil", Vt, D, U)
+    R = yaw_matrices(np.arctan2(H[:, 0, 1] - H[:, 1, 0], H[:, 0, 0] + H[:, 1, 1]))
     return R, mu_b - np.einsum("sij,sj->si", R, mu_a)
 
 

@@ -215,8 +215,8 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
     # the first points of the random subset are a smaller random subset: enough to rank starts
     coarse_groups = [(o[o < opt.coarse_points], m) for o, m in groups]
     coarse_groups = [(o, m) for o, m in coarse_groups if len(o)] or groups
-    coarse_R, coarse_t, coarse_cost = coarse_align(mean_shape, x, coarse_groups, rotations,
-                                                    mode, opt)
+    coarse_R, coarse_t, coarse_cost = coarse_align(mean_shape, model.normals, x, coarse_groups,
+                                                    rotations, mode, opt)
     problem = Problem(model, x, groups, mode, opt, views)
     # every kept start gets a few steps, then only the cheapest goes on (most converge alike)
     unit_size = np.zeros((3 if opt.axis_scale else 1) + (opt.stretch_std is not None))

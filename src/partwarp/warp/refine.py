@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from partwarp.conventions import Mode
-from partwarp.geometry import principal_axis
+from partwarp.geometry import principal_axis, skew
 from partwarp.warp.coarse import Groups, match_points
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
@@ -232,11 +232,3 @@ def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray,
 
 def _unit(vectors: np.ndarray) -> np.ndarray:
     return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
-
-
-def skew(p: np.ndarray) -> np.ndarray:
-    """(m, 3) -> (m, 3, 3) cross-product matrices [p]x."""
-    z = np.zeros(len(p))
-    return np.stack([np.stack([z, -p[:, 2], p[:, 1]], 1),
-                     np.stack([p[:, 2], z, -p[:, 0]], 1),
-                     np.stack([-p[:, 1], p[:, 0], z], 1)], 1)
