@@ -63,11 +63,12 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
     Upright, each step is the closed-form yaw Procrustes of the point-to-point matches. In any
     pose it is one Gauss-Newton step of the point-to-plane residual plus ``point_weight`` times
     the point-to-point one (as the refinement's), linearised about the matches' centroid:
-    point-to-point ICP slides along a cup's smooth walls and, from the 60 starts' 30 degrees
-    off, did not reach the right turn in 8 steps. Upright, the point-to-point optimum is the
-    better start for what the refinement's point-to-plane objective hardly sees (a cup's yaw
-    against its labels, a peg's slide along its axis). Returns rotations (S, 3, 3),
-    translations (S, 3) and the weighted mean squared point distance (S,), the starts' ranking.
+    point-to-point ICP slides along a cup's smooth walls and, from 30 degrees off (about the
+    icosahedral starts' largest gap), did not reach the right turn in 8 steps. Upright, the
+    point-to-point optimum is the better start for what the refinement's point-to-plane
+    objective hardly sees (a cup's yaw against its labels, a peg's slide along its axis).
+    Returns rotations (S, 3, 3), translations (S, 3) and the weighted mean squared point
+    distance (S,), the starts' ranking.
     """
     trees = [kd_tree(shape[mod]) for _, mod in groups]
     R = rotations.copy()
@@ -90,12 +91,12 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:
             return R, t, cost
-        matched, w = np.concatenate(src, 1), np.concatenate(wts)
+        model_points, w = np.concatenate(src, 1), np.concatenate(wts)
         if mode == "upright":
-            R, t = weighted_rigid(matched, np.concatenate(dst, 1), w)
+            R, t = yaw_procrustes(model_points, np.concatenate(dst, 1), w)
         else:
-            R, t = plane_step(matched, np.concatenate(src_n, 1), np.concatenate(dst, 1), w, R, t,
-                              opt.point_weight)
+            R, t = plane_step(model_points, np.concatenate(src_n, 1), np.concatenate(dst, 1), w,
+                              R, t, opt.point_weight)
     raise AssertionError("unreachable")
 
 
@@ -126,7 +127,7 @@ def plane_step(y: np.ndarray, n0: np.ndarray, x: np.ndarray, w: np.ndarray, R: n
     return R_new, t_new
 
 
-def weighted_rigid(a: np.ndarray, b: np.ndarray, w: np.ndarray):
+def yaw_procrustes(a: np.ndarray, b: np.ndarray, w: np.ndarray):
     """Batched weighted least-squares maps a -> b turning about z only (2-D Procrustes); a, b
     (S, m, 3), w (m,) summing to 1."""
     mu_a, mu_b = np.einsum("m,smi->si", w, a), np.einsum("m,smi->si", w, b)
