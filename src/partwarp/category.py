@@ -1,13 +1,9 @@
-"""An object category as a set of part models, and fitting every part of an observed object.
+"""An object category as a set of part models with the relations between the parts.
 
 A :class:`CategoryModel` holds one :class:`~partwarp.warp.ShapeModel` per part, the adjacency
 between parts found at training time, the relational labels of every part model's canonical
-points (:mod:`partwarp.relations`) and a whole-object model for comparison. :func:`fit_object`
-fits an observed, segmented cloud in one of three variants, the paper's ablation:
-
-- ``labels``: every part with the label-aware objective over its relations (PSW);
-- ``parts``: every part on its own (no relational labels);
-- ``whole``: one model of the whole object (interaction warping's representation).
+points (:mod:`partwarp.relations`) and a whole-object model for comparison;
+:func:`partwarp.object_fit.fit_object` fits one to an observed object.
 
 Saved as a folder: ``category.json`` (format ``partwarp.category``, version 2, parts, adjacency,
 label rule, thresholds, tilting parts), ``<part>.npz`` and ``whole.npz`` shape models,
@@ -22,7 +18,6 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 from tqdm import tqdm
@@ -44,8 +39,6 @@ from partwarp.warp.model import CPD_POINTS
 FORMAT_NAME = "partwarp.category"
 FORMAT_VERSION = 2  # 2: tilting parts
 WHOLE = "whole"
-Variant = Literal["labels", "parts", "whole"]
-VARIANTS: tuple[Variant, ...] = ("labels", "parts", "whole")
 _DENSE = 5000  # surface samples per part for adjacency and labels at training time
 ELONGATED = 0.5  # second / first singular value of a part's points below this: it has an axis
 TILT_SPREAD_DEG = 5.0  # axes of a part this far apart across training objects: it tilts

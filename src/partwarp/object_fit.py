@@ -16,16 +16,20 @@ import dataclasses
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import trimesh
 
-from partwarp.category import VARIANTS, WHOLE, CategoryModel, Variant
+from partwarp.category import WHOLE, CategoryModel
 from partwarp.conventions import Mode, RandomLike, as_generator
 from partwarp.geometry import check_cloud, invert_pose
 from partwarp.observation import Observation
 from partwarp.relations import part_labellings, partners
 from partwarp.warp import Fit, FitOptions, fit_shape
+
+Variant = Literal["labels", "parts", "whole"]
+VARIANTS: tuple[Variant, ...] = ("labels", "parts", "whole")
 
 
 @dataclass(frozen=True)
@@ -129,4 +133,4 @@ def _fit_part(model: CategoryModel, seen: Observation, name: str, mode: Mode, va
                      model_labels=model_labels)
 
 
-__all__ = ["ObjectFit", "fit_object"]
+__all__ = ["VARIANTS", "ObjectFit", "Variant", "fit_object"]

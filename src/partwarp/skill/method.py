@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from partwarp.category import WHOLE, CategoryModel, Variant
+from partwarp.category import WHOLE, CategoryModel
+from partwarp.object_fit import Variant
 from partwarp.skill.placement import SURFACE_WEIGHT
 from partwarp.warp import FitOptions, ShapeModel
 
