@@ -101,16 +101,17 @@ def fit_object(model: CategoryModel, seen: Observation | Mapping[str, np.ndarray
         return ObjectFit(model.category, variant, {WHOLE: whole}, missing,
                          time.perf_counter() - start)
     observation = Observation(observed, seen.viewpoints)
-    body = model.part_names[0]
-    fits: dict[str, Fit] = {}
-    for name in [n for n in model.part_names if n in observed]:  # the body first
-        if mode == "any" and variant == "labels" and body in fits and name != body:
-            frame = fits[body].pose  # the body's object frame -> world
-            local = _fit_part(model, observation.moved(invert_pose(frame)), name,
-                              "upright", variant, rng, options)
-            fits[name] = dataclasses.replace(local, pose=frame @ local.pose, mode="any")
-        else:
-            fits[name] = _fit_part(model, observation, name, mode, variant, rng, options)
+    names = [n for n in model.part_names if n in observed]  # the body, if seen, first
+    if mode == "any" and variant == "labels" and names[0] == model.part_names[0]:
+        body = _fit_part(model, observation, names[0], mode, variant, rng, options)
+        frame = body.pose  # the body's object frame -> world
+        local = observation.moved(invert_pose(frame))
+        fits = {names[0]: body}
+        for name in names[1:]:
+            fit = _fit_part(model, local, name, "upright", variant, rng, options)
+            fits[name] = dataclasses.replace(fit, pose=frame @ fit.pose, mode="any")
+    else:
+        fits = {n: _fit_part(model, observation, n, mode, variant, rng, options) for n in names}
     return ObjectFit(model.category, variant, fits, missing, time.perf_counter() - start)
 
 
