@@ -13,6 +13,7 @@ from partwarp.observe import observe
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
 from partwarp.warp.coarse import coarse_align
 from partwarp.warp.evaluate import surface_chamfer
+from partwarp.warp.refine import seen_from
 
 
 @pytest.fixture(scope="module")
@@ -279,3 +280,23 @@ def test_any_pose_starts_turn_a_tilted_mug_30_degrees_towards_its_pose():
                                [(np.arange(150), np.arange(len(points)))], np.eye(3)[None],
                                "any", FitOptions())
         assert np.degrees(rotation_angle(R[0], turn)) < 10.0
+
+
+def test_model_points_behind_another_part_are_not_asked_to_be_seen():
+    # a square facing a camera at the origin, 0.5 m away; a wall of other observed points at
+    # 0.3 m hides its left half: only the right half was seen (free space or not)
+    g = np.linspace(-0.05, 0.05, 21)
+    square = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    points = np.column_stack([square, np.full(len(square), 0.5)])
+    normals = np.tile([0.0, 0.0, -1.0], (len(points), 1))
+    wall = 0.6 * points[points[:, 0] < -0.01]  # on the same rays, nearer the camera
+    camera = np.zeros(3)
+    spacing = 0.005
+    everything = seen_from(points, normals, camera, spacing)
+    hidden_left = seen_from(points, normals, camera, spacing, wall)
+    behind = seen_from(points, normals, camera, spacing, 2.5 * wall)
+    assert len(everything) > 0.2 * len(points)
+    assert set(behind) == set(everything)  # points behind the square hide nothing
+    assert set(hidden_left) < set(everything)
+    assert (points[hidden_left, 0] > -0.02).all()
+    assert (points[hidden_left, 0] > 0.01).sum() == (points[everything, 0] > 0.01).sum()

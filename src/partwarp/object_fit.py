@@ -129,9 +129,11 @@ def _fit_part(model: CategoryModel, seen: Observation, name: str, mode: Mode, va
             model_labels = [model.labels[name][k] for k in labellings]
     if mode == "upright" and name in model.tilting:
         options = dataclasses.replace(options, free_tilt=True)
+    others = [c for n, c in seen.clouds.items() if n != name]
     return fit_shape(model.parts[name], seen.clouds[name], mode=mode, rng=rng, options=options,
                      viewpoints=seen.viewpoints, observed_labels=observed_labels,
-                     model_labels=model_labels)
+                     model_labels=model_labels,
+                     occluders=np.concatenate(others) if others else None)
 
 
 __all__ = ["VARIANTS", "ObjectFit", "Variant", "fit_object"]

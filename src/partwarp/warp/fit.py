@@ -39,6 +39,7 @@ from threadpoolctl import threadpool_limits
 from partwarp.conventions import Mode, RandomLike, as_generator, check_mode
 from partwarp.geometry import (
     check_cloud,
+    check_points,
     invert_pose,
     make_pose,
     principal_axis,
@@ -156,6 +157,7 @@ def fit_shape(
     viewpoints: ArrayLike | None = None,
     observed_labels: Sequence[np.ndarray] | None = None,
     model_labels: Sequence[np.ndarray] | None = None,
+    occluders: ArrayLike | None = None,
 ) -> Fit:
     """Fit ``model`` to an observed cloud (n, 3) in the world frame.
 
@@ -164,7 +166,9 @@ def fit_shape(
     (world) of the cameras that made the cloud, if known (the free-space term of
     :class:`FitOptions`). ``observed_labels`` / ``model_labels``:
     optional sequences of integer label arrays, (n,) and (model.n_points,); see
-    :func:`label_groups`. With ``FitOptions.stretch_std`` a :func:`slender` model is fitted
+    :func:`label_groups`. ``occluders`` (m, 3): observed points of what else the cameras saw
+    (the object's other parts), which may hide the part: the free-space term does not ask for
+    model points behind them. With ``FitOptions.stretch_std`` a :func:`slender` model is fitted
     twice, from the same starts, rigid and stretched; the stretched fit is kept only if its
     Chamfer is below ``STRETCH_GAIN`` times the rigid fit's.
     """
@@ -174,6 +178,8 @@ def fit_shape(
     rng = as_generator(rng)
     cloud = check_cloud(cloud, "observed cloud", min_points=opt.min_points)
     views = as_viewpoints(viewpoints)
+    hiding = np.zeros((0, 3)) if occluders is None else check_points(occluders, "occluders",
+                                                                      min_points=0)
     if len(views) and not model.has_mesh:
         raise ValueError("fitting with viewpoints needs outward normals: a model trained from "
                          "meshes, not point sets")
@@ -192,10 +198,11 @@ def fit_shape(
     with threadpool_limits(limits=1, user_api="blas"):
         stretching = opt.stretch_std is not None and slender(model)
         same_starts = copy.deepcopy(rng) if stretching else rng
-        fit = _fit(model, x, groups, mode, replace(opt, stretch_std=None), views, rng, start_time)
+        fit = _fit(model, x, groups, mode, replace(opt, stretch_std=None), (views, hiding), rng,
+                   start_time)
         if not stretching:
             return fit
-        longer = _fit(model, x, groups, mode, opt, views, same_starts, start_time)
+        longer = _fit(model, x, groups, mode, opt, (views, hiding), same_starts, start_time)
     # where the rigid fit explains the cloud about as well, a stretch only adds noise
     return longer if longer.chamfer_m < STRETCH_GAIN * fit.chamfer_m else replace(
         fit, time_s=longer.time_s)
@@ -208,8 +215,10 @@ def slender(model: ShapeModel) -> bool:
 
 
 def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitOptions,
-         views: np.ndarray, rng: np.random.Generator, start_time: float) -> Fit:
-    """:func:`fit_shape` after input checks: coarse starts, pruned Gauss-Newton."""
+         cameras: tuple[np.ndarray, np.ndarray], rng: np.random.Generator,
+         start_time: float) -> Fit:
+    """:func:`fit_shape` after input checks: coarse starts, pruned Gauss-Newton;
+    ``cameras``: their positions and the occluders."""
     mean_shape = model.generate_points(None)
     rotations = start_rotations(mode, opt.n_starts, rng)
     # the first points of the random subset are a smaller random subset: enough to rank starts
@@ -217,7 +226,7 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
     coarse_groups = [(o, m) for o, m in coarse_groups if len(o)] or groups
     coarse_R, coarse_t, coarse_cost = coarse_align(mean_shape, model.normals, x, coarse_groups,
                                                     rotations, mode, opt)
-    problem = Problem(model, x, groups, mode, opt, views)
+    problem = Problem(model, x, groups, mode, opt, *cameras)
     # every kept start gets a few steps, then only the cheapest goes on (most converge alike)
     unit_size = np.zeros((3 if opt.axis_scale else 1) + (opt.stretch_std is not None))
     order = np.argsort(coarse_cost)[: opt.n_refine]
@@ -228,7 +237,7 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
                      opt.prune_iterations) for R, t in poses]
     _, v, R, t, log_size, _, pruned = min(starts, key=lambda result: result[0])
     if opt.free_tilt:
-        problem = Problem(model, x, groups, "any", opt, views, upright_start=R)
+        problem = Problem(model, x, groups, "any", opt, *cameras, upright_start=R)
     # its best state is the new run's step 0, so the result is never worse
     cost, v, R, t, log_size, chamfer_m, iterations = refine(problem, R, t, v, log_size,
                                                              opt.max_iterations - pruned)

@@ -31,7 +31,8 @@ class FitOptions:
     the one-sided Chamfer alone cannot tell a cup from the same cup upside down, nor penalise
     surface invented where the cameras saw free space (a peg reconstructed longer than it is).
     Needs outward normals (models trained from meshes) and a cloud that holds all the cameras
-    saw of the part (a part hidden by another part is not modelled). ``visible_points``: model
+    saw of the part; what else they saw (``fit_shape``'s ``occluders``: the object's other
+    parts) may hide model points behind it (a handle behind its cup). ``visible_points``: model
     points (an even subset) tested for visibility, for speed. ``facing_margin``: with cameras,
     observed points only match model points that face a camera (cosine between the outward
     normal and the ray from the camera below the margin; 0.3 leaves room for surfaces seen

@@ -19,6 +19,9 @@ from partwarp.warp.coarse import Groups, match_points
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
 
+OCCLUSION_MARGIN = 2.0  # model-point spacings: an occluder must lie this far in front of a
+# model point to hide it (a handle meets its cup's wall at about the same depth)
+
 
 @dataclass
 class Problem:
@@ -30,6 +33,7 @@ class Problem:
     mode: Mode
     opt: FitOptions
     views: np.ndarray  # (k, 3) camera positions; (0, 3) without the free-space term
+    occluders: np.ndarray  # (m, 3) observed points that may hide the part (its object's others)
     upright_start: np.ndarray | None = None  # free tilt: the rotation the roll prior holds to
 
     def __post_init__(self) -> None:
@@ -82,9 +86,8 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_si
         chamfer_m = float(w @ dist)  # observed -> model only: the number callers judge by
         if len(problem.views):
             idx = problem.visible_idx
-            obs, mod, w = add_visible_matches(q[idx] + t, model.normals[idx] @ R.T,
-                                               problem.x_tree, problem.views, problem.spacing,
-                                               obs, mod, w, opt, idx)
+            obs, mod, w = add_visible_matches(q[idx] + t, model.normals[idx] @ R.T, problem,
+                                               obs, mod, w, idx)
         r = q[mod] + t - x[obs]  # (m, 3)
         # the warp's effect on normals is ignored: canonical normals, rotated (and, scaled
         # per axis or stretched, sheared as a surface's normals are)
@@ -188,30 +191,32 @@ def jacobian(qm: np.ndarray, comps: np.ndarray, R: np.ndarray, s: np.ndarray, mo
     return np.concatenate(blocks, axis=2)
 
 
-def add_visible_matches(points: np.ndarray, normals: np.ndarray, x_tree: cKDTree,
-                         views: np.ndarray, spacing: float, obs: np.ndarray, mod: np.ndarray,
-                         w: np.ndarray, opt: FitOptions, index: np.ndarray):
-    """Append (observed, model, weight) pairs for model points that a camera in ``views``
-    (k, 3) sees.
+def add_visible_matches(points: np.ndarray, normals: np.ndarray, problem: Problem,
+                         obs: np.ndarray, mod: np.ndarray, w: np.ndarray, index: np.ndarray):
+    """Append (observed, model, weight) pairs for model points that a camera of ``problem``
+    sees.
 
     ``points``, ``normals``: (n, 3) world points and outward normals of the model points
     ``index`` (n,). Returns the extended ``obs``, ``mod``, ``w``.
     """
-    seen = np.unique(np.concatenate([seen_from(points, normals, view, spacing)
-                                     for view in views]))
+    opt = problem.opt
+    seen = np.unique(np.concatenate([seen_from(points, normals, view, problem.spacing,
+                                               problem.occluders) for view in problem.views]))
     if len(seen) == 0:
         return obs, mod, w
-    d, j = x_tree.query(points[seen], k=1)
+    d, j = problem.x_tree.query(points[seen], k=1)
     n_keep = max(1, int(np.ceil((1.0 - opt.visible_trim) * len(seen))))
     kept = np.argpartition(d, n_keep - 1)[:n_keep]
     return (np.concatenate([obs, j[kept]]), np.concatenate([mod, index[seen[kept]]]),
             np.concatenate([w, np.full(n_keep, opt.visible_weight / n_keep)]))
 
 
-def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray,
-               spacing: float) -> np.ndarray:
-    """Indices of the points a camera at ``view`` sees: facing it and the nearest of their
-    cell in an angular z-buffer whose cells are about two model-point spacings wide."""
+def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray, spacing: float,
+              occluders: np.ndarray | None = None) -> np.ndarray:
+    """Indices of the points a camera at ``view`` sees: facing it, the nearest of their cell in
+    an angular z-buffer whose cells are about two model-point spacings wide, and not more than
+    ``OCCLUSION_MARGIN`` spacings behind the nearest point of ``occluders`` (m, 3) in their
+    cell: a mug's handle behind its cup was hidden from that camera, not seen as free space."""
     rays = points - view
     depth = np.linalg.norm(rays, axis=1)
     facing = np.flatnonzero(np.einsum("ni,ni->n", normals, rays) < 0)
@@ -221,13 +226,33 @@ def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray,
     # image-plane coordinates about the mean viewing direction, in cells
     basis = np.linalg.svd(np.eye(3) - np.outer(centre, centre) / (centre @ centre))[0][:, :2]
     cell = 2.0 * spacing / np.median(depth[facing])
-    uv = np.floor((rays[facing] / depth[facing, None]) @ basis / cell).astype(np.int64)
+    blockers = np.zeros((0, 3)) if occluders is None else occluders - view
+    blockers = blockers[blockers @ centre > 0]  # in front of the camera
+    uv = np.floor(np.concatenate([rays[facing], blockers])
+                  / np.linalg.norm(np.concatenate([rays[facing], blockers]), axis=1)[:, None]
+                  @ basis / cell).astype(np.int64)
     uv -= uv.min(axis=0)
     key = uv[:, 0] * (uv[:, 1].max() + 1) + uv[:, 1]  # one integer per cell
-    order = np.lexsort((depth[facing], key))
+    own_key, blocker_key = key[: len(facing)], key[len(facing):]
+    first = _first_per_cell(own_key, depth[facing])
+    seen, seen_key = facing[first], own_key[first]
+    if not len(blockers):
+        return seen
+    nearest = _first_per_cell(blocker_key, np.linalg.norm(blockers, axis=1))
+    cells, cell_depth = blocker_key[nearest], np.linalg.norm(blockers[nearest], axis=1)
+    order = np.argsort(cells)
+    cells, cell_depth = cells[order], cell_depth[order]
+    at = np.minimum(np.searchsorted(cells, seen_key), len(cells) - 1)
+    hidden = (cells[at] == seen_key) & (cell_depth[at] < depth[seen] - OCCLUSION_MARGIN * spacing)
+    return seen[~hidden]
+
+
+def _first_per_cell(key: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """Indices of the nearest point (least ``depth``) of every cell ``key``."""
+    order = np.lexsort((depth, key))
     first = np.ones(len(order), dtype=bool)
     first[1:] = key[order][1:] != key[order][:-1]
-    return facing[order[first]]
+    return order[first]
 
 
 def _unit(vectors: np.ndarray) -> np.ndarray:
