@@ -228,9 +228,9 @@ def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray, spacing
     cell = 2.0 * spacing / np.median(depth[facing])
     blockers = np.zeros((0, 3)) if occluders is None else occluders - view
     blockers = blockers[blockers @ centre > 0]  # in front of the camera
-    uv = np.floor(np.concatenate([rays[facing], blockers])
-                  / np.linalg.norm(np.concatenate([rays[facing], blockers]), axis=1)[:, None]
-                  @ basis / cell).astype(np.int64)
+    both = np.concatenate([rays[facing], blockers])  # the part's points, then the occluders'
+    both_depth = np.linalg.norm(both, axis=1)
+    uv = np.floor(both / both_depth[:, None] @ basis / cell).astype(np.int64)
     uv -= uv.min(axis=0)
     key = uv[:, 0] * (uv[:, 1].max() + 1) + uv[:, 1]  # one integer per cell
     own_key, blocker_key = key[: len(facing)], key[len(facing):]
@@ -238,10 +238,8 @@ def seen_from(points: np.ndarray, normals: np.ndarray, view: np.ndarray, spacing
     seen, seen_key = facing[first], own_key[first]
     if not len(blockers):
         return seen
-    nearest = _first_per_cell(blocker_key, np.linalg.norm(blockers, axis=1))
-    cells, cell_depth = blocker_key[nearest], np.linalg.norm(blockers[nearest], axis=1)
-    order = np.argsort(cells)
-    cells, cell_depth = cells[order], cell_depth[order]
+    nearest = _first_per_cell(blocker_key, both_depth[len(facing):])  # sorted by cell
+    cells, cell_depth = blocker_key[nearest], both_depth[len(facing):][nearest]
     at = np.minimum(np.searchsorted(cells, seen_key), len(cells) - 1)
     hidden = (cells[at] == seen_key) & (cell_depth[at] < depth[seen] - OCCLUSION_MARGIN * spacing)
     return seen[~hidden]
