@@ -13,7 +13,8 @@ training pair seen by the four benchmark cameras (as `partwarp bench` records it
 Error: the placed handle opening's centre against the expert's placement of the same mug on the
 same rack, square to the peg, in the mug's frame (x: from the cup to the handle, z: up the
 cup). Reported per seed and way: the mean vector (a bias every trial shares), the median and
-p90 length.
+p90 length; then, over all seeds, how the error with the mug complete follows the new mug's
+shape (correlation with its parameters).
 
     python benchmarks/offset_sources.py --seeds 1000 1001 1002 --trials 10 \\
         --out benchmarks/results/offset_sources.md
@@ -39,6 +40,7 @@ from partwarp.tasks import get_task
 from partwarp.tasks.mug_on_rack import hang_mug_pose
 
 WAYS = ("seen", "complete mug", "complete rack", "demo's own")
+SHAPE = ("cup_height", "handle_span", "handle_reach", "handle_thickness")
 MUG_Y, RACK_Y = (-0.3, -0.2), (0.075, 0.2)
 
 
@@ -53,7 +55,8 @@ def opening_error(placed: np.ndarray, mug, rack) -> np.ndarray:
     return 1e3 * expert[:3, :3].T @ (d - (d @ axis) * axis)
 
 
-def one_seed(seed: int, trials: int, dist: str) -> dict[str, np.ndarray]:
+def one_seed(seed: int, trials: int, dist: str) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Per way the (trials, 3) errors; and the new mugs' ``SHAPE`` parameters (trials, 4)."""
     rng = np.random.default_rng(seed)
     mugs = get_family("mug").sample_many("train", 5, seed)
     racks = get_family("rack").sample_many("train", 5, seed)
@@ -66,9 +69,11 @@ def one_seed(seed: int, trials: int, dist: str) -> dict[str, np.ndarray]:
                                viewpoints=seen_mug.viewpoints)
     skill = learn_skill(demo, *models, method="psw", rng=seed)
     errors: dict[str, list[np.ndarray]] = {w: [] for w in WAYS}
+    shapes = []
     for i in range(trials):
         trial = np.random.default_rng([seed, i])
         new = (get_family("mug").sample(dist, trial), get_family("rack").sample(dist, trial))
+        shapes.append([new[0].params[k] for k in SHAPE])
         for way in WAYS:  # the same new objects and poses in the first three ways
             mug, rack = (mugs[0], racks[0]) if way == "demo's own" else new
             poses = np.random.default_rng([seed, i, way == "demo's own"])
@@ -82,7 +87,7 @@ def one_seed(seed: int, trials: int, dist: str) -> dict[str, np.ndarray]:
                 parent = Observation(posed_rack.sample_part_points(1500, poses))
             placed = transfer(skill, child, parent, rng=i + 1).placement @ pose
             errors[way].append(opening_error(placed, mug, posed_rack))
-    return {w: np.array(e) for w, e in errors.items()}
+    return {w: np.array(e) for w, e in errors.items()}, np.array(shapes)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,12 +103,22 @@ def main(argv: list[str] | None = None) -> int:
              "(x: cup -> handle, z: up), mm.", "",
              "| seed | way | mean vector (x, y, z) | median length | p90 length |",
              "|---|---|---|---|---|"]
+    complete, shapes = [], []
     for seed in tqdm(args.seeds, desc="seeds"):
-        for way, e in one_seed(seed, args.trials, args.dist).items():
+        errors, shape = one_seed(seed, args.trials, args.dist)
+        complete.append(errors["complete mug"])
+        shapes.append(shape)
+        for way, e in errors.items():
             length = np.linalg.norm(e, axis=1)
             mean = ", ".join(f"{v:.1f}" for v in e.mean(axis=0))
             lines.append(f"| {seed} | {way} | ({mean}) | {np.median(length):.1f} | "
                          f"{np.percentile(length, 90):.1f} |")
+    e, shape = np.concatenate(complete), np.concatenate(shapes)
+    lines += ["", "With the mug complete, the error against the new mug's shape (correlation over "
+              f"{len(e)} trials):", "", "| parameter | with x (cup -> handle) | with z (up) |",
+              "|---|---|---|"]
+    lines += [f"| {k} | {np.corrcoef(shape[:, j], e[:, 0])[0, 1]:+.2f} | "
+              f"{np.corrcoef(shape[:, j], e[:, 2])[0, 1]:+.2f} |" for j, k in enumerate(SHAPE)]
     write_lines(args.out, lines)
     print("\n".join(lines))
     return 0
