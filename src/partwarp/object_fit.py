@@ -129,7 +129,8 @@ def _fit_part(model: CategoryModel, seen: Observation, name: str, mode: Mode, va
             model_labels = [model.labels[name][k] for k in labellings]
     if mode == "upright" and name in model.tilting:
         options = dataclasses.replace(options, free_tilt=True)
-    others = [c for n, c in seen.clouds.items() if n != name]
+    # what else the cameras saw may hide the part (only the free-space term asks)
+    others = [c for n, c in seen.clouds.items() if n != name] if len(seen.viewpoints) else []
     return fit_shape(model.parts[name], seen.clouds[name], mode=mode, rng=rng, options=options,
                      viewpoints=seen.viewpoints, observed_labels=observed_labels,
                      model_labels=model_labels,
