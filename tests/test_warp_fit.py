@@ -119,6 +119,22 @@ def test_free_tilt_fits_a_peg_steeper_than_any_in_training():
     assert tilted.chamfer_m < held.chamfer_m
 
 
+def test_a_peg_far_steeper_than_in_training_is_tilted_to_its_cloud_axis():
+    # from the upright start alone the refinement stopped up to 8.7 degrees short (measured
+    # 0.1-0.2 degrees with the start turned onto the cloud's axis)
+    racks = get_family("rack")
+    train = [r.parts["branch"].mesh for r in racks.sample_many("train", 5, 0)]  # 25-35 degrees
+    model = train_shape_model(train, np.random.default_rng(0), n_points=800, cpd_points=150)
+    errors = []
+    for steep in racks.sample_many("narrow", 6, 2):  # 50-65 degrees
+        cloud = steep.parts["branch"].mesh.sample(1000, seed=0)
+        fit = fit_shape(model, cloud, mode="upright", rng=0, options=FitOptions(free_tilt=True))
+        true_axis = steep.frames["peg_tip"][:3, 3] - steep.frames["peg_base"][:3, 3]
+        errors.append(np.degrees(np.arccos(abs(_peg_axis(fit.points(model)) @ true_axis)
+                                           / np.linalg.norm(true_axis))))
+    assert max(errors) < 2.0, errors
+
+
 def test_stretch_fits_a_spout_twice_as_long_as_any_in_training():
     # teapot spouts are 8-10 cm, a watering can's 18-22 cm with the same bore: a scale would
     # fatten it, the warps of 5 teapot spouts cannot lengthen it

@@ -39,8 +39,9 @@ class FitOptions:
     edge-on and the warp's unmodelled turn of normals; None: every model point): a cup seen
     from above otherwise fits as well upside down.
     ``free_tilt`` (upright fits): the starts are upright, the final refinement turns about every
-    axis: for a part whose tilt differs between objects more than its model can warp (a rack's
-    peg, 25-35 degrees steep in training, 10-60 on new racks). ``roll_weight`` (per rad^2) holds
+    axis, from the best upright start and from it turned onto the cloud's own main axis: for a
+    part whose tilt differs between objects more than its model can warp (a rack's peg, 25-35
+    degrees steep in training, 10-60 on new racks). ``roll_weight`` (per rad^2) holds
     the turn about the part's own main axis to the upright start: the data cannot tell a peg's
     roll, which would turn its interaction points, and the hung mug with them.
     """
