@@ -31,7 +31,9 @@ from partwarp.skill.interaction import Contact
 from partwarp.skill.placement import (
     RESTING_M,
     SETTLE_STANDOFF_M,
+    Clearance,
     ends_resting,
+    fit_placement,
     free_travel,
     relative_pose_error,
     settle,
@@ -139,6 +141,25 @@ def test_a_handle_round_a_peg_slides_along_it_until_the_trunk():
     assert free_travel(ring, peg, towards_trunk, 0.05) == 0.05
     assert free_travel(ring, np.concatenate([peg, trunk]), towards_trunk, 0.1) == pytest.approx(
         0.08, abs=0.002)
+
+
+def test_clearance_moves_a_handle_pulled_against_its_peg_back_round_it():
+    rng = np.random.default_rng(0)
+    angle, along = rng.uniform(0, 2 * np.pi, 600), rng.uniform(-0.01, 0.01, 600)
+    peg = np.column_stack([0.004 * np.cos(angle), along, 0.004 * np.sin(angle)])  # along y
+    hole = np.column_stack([0.010 * np.cos(angle), along / 2, 0.010 * np.sin(angle)])
+    gaps = np.full(len(peg), 0.006)  # the demonstration hung the hole centred on the peg
+    # the relation's points put the hole 4 mm to the side: 2 mm clear on one side
+    off = make_pose(None, [0.004, 0.0, 0.0])
+    relation = (hole[:50], transform_points(off, hole[:50]))
+    observed, targets = {"handle": hole}, {"handle": transform_points(off, hole)}
+    shifts = [np.linalg.norm(fit_placement(observed, targets, [relation], [off], rng,
+                                           clearance=clearance).transform[:3, 3])
+              for clearance in (None, Clearance(hole, peg, gaps))]
+    assert shifts[0] == pytest.approx(0.004, abs=2e-4)
+    assert shifts[1] < 0.0025, shifts  # measured 1.9 mm
+    # parent points at least their gaps away are left alone
+    assert len(Clearance(hole, peg, gaps).matches(np.eye(4))[0]) == 0
 
 
 def test_the_settle_decision_is_the_same_for_every_demonstration():
@@ -292,9 +313,14 @@ def test_skill_round_trips_and_transfers_the_same(demo, models, skills, tmp_path
         Skill.load(tmp_path / "skill.npz", models[1], models[0])
     tilted = dataclasses.replace(skill, mode="any")  # the child comes tilted, the parent stands
     assert Skill.load(tilted.save(tmp_path / "tilted.npz"), *models).parent_mode == "upright"
-    meta, arrays = read_npz(tmp_path / "tilted.npz", "partwarp.skill", 3)
+    meta, arrays = read_npz(tmp_path / "tilted.npz", "partwarp.skill", 4)
+    assert all(ip.gaps is not None for ip in back.interactions.values())
+    older = {k: v for k, v in arrays.items() if not k.endswith("/gaps")}
+    write_npz(tmp_path / "v3.npz", {**meta, "version": 3}, older)  # before the gaps
+    assert all(ip.gaps is None for ip in Skill.load(tmp_path / "v3.npz",
+                                                    *models).interactions.values())
     del meta["parent_mode"]  # a version-2 file: its parent was fitted as its child
-    write_npz(tmp_path / "v2.npz", {**meta, "version": 2}, arrays)
+    write_npz(tmp_path / "v2.npz", {**meta, "version": 2}, older)
     assert Skill.load(tmp_path / "v2.npz", *models).parent_mode == "any"
 
 

@@ -21,7 +21,8 @@ short of the can's tip (seed 1000, 8 trials), where the liquid leaves.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -53,7 +54,9 @@ class InteractionPoints:
     (m, k): rows of the child part model's surface points; ``offsets`` (m, k, 3): from each
     anchor to the point, in the child model's frame (metres before the fit's scale);
     ``contact``: how the two reconstructed parts met in the demonstration (None when read from
-    a file: only learning uses it).
+    a file: only learning uses it); ``gaps`` (m,): how far each parent point was from the
+    child's whole reconstruction at the demonstrated final pose (:func:`with_gaps`; None in
+    skill files before version 4).
     """
 
     child: str
@@ -62,6 +65,7 @@ class InteractionPoints:
     anchors: np.ndarray
     offsets: np.ndarray
     contact: Contact | None = None
+    gaps: np.ndarray | None = None
 
     def child_points(self, model: ShapeModel, fit: Fit) -> np.ndarray:
         """(m, 3) world positions of the virtual points on the fitted child part."""
@@ -104,3 +108,20 @@ def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit,
     offsets = local[:, None, :] - child_local[anchors]
     return InteractionPoints(child, parent, close.astype(np.int64), anchors.astype(np.int64),
                              offsets, Contact(gap, side / np.linalg.norm(side)))
+
+
+def with_gaps(interactions: Mapping[tuple[str, str], InteractionPoints],
+              child_surface: np.ndarray, parent_models: Mapping[str, ShapeModel],
+              parent_fits: Mapping[str, Fit]) -> dict[tuple[str, str], InteractionPoints]:
+    """Every pair's points with their ``gaps``: the distances from its parent points to
+    ``child_surface`` (n, 3), the child's reconstruction at the demonstrated final pose."""
+    tree = cKDTree(child_surface)
+    return {pair: replace(ip, gaps=tree.query(ip.parent_points(parent_models[ip.parent],
+                                                               parent_fits[ip.parent]))[0])
+            for pair, ip in interactions.items()}
+
+
+def reconstruction(fits: Mapping[str, Fit], models: Mapping[str, ShapeModel]) -> np.ndarray:
+    """(N, 3) world surface samples of every fitted unit, stretched as fitted."""
+    return np.concatenate([fit.to_world(surface_points(models[n], fit.latent))
+                           for n, fit in fits.items()])

@@ -18,6 +18,8 @@ from partwarp.skill.interaction import (
     K_ANCHORS,
     MAX_POINTS,
     find_interaction_points,
+    reconstruction,
+    with_gaps,
 )
 from partwarp.skill.learned import Skill
 from partwarp.skill.method import Method, get_method, unit_clouds, unit_models
@@ -63,8 +65,9 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     child_fit = fit_units(child_model, seen_child, method, mode, rng, options)
     parent_fit = fit_units(parent_model, seen_parent, method, parent_mode, rng, options)
     interactions, skipped = {}, []
-    for c in child_fit.fits:
-        final = dataclasses.replace(child_fit.fits[c], pose=demo.transform @ child_fit.fits[c].pose)
+    finals = {c: dataclasses.replace(fit, pose=demo.transform @ fit.pose)
+              for c, fit in child_fit.fits.items()}
+    for c, final in finals.items():
         for p in parent_fit.fits:
             ip = find_interaction_points(c, child_units[c], final, p, parent_units[p],
                                          parent_fit.fits[p], rng, delta=delta,
@@ -76,6 +79,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     if not interactions:
         raise ValueError(f"the child and parent never come within {delta} m of each other at the "
                          "demonstrated final pose: no interaction points, nothing to learn")
+    interactions = with_gaps(interactions, reconstruction(finals, child_units), parent_units,
+                             parent_fit.fits)
     pairs = tuple(interactions)
     parts = (interactions, child_units, parent_units)
     if method.select and len(pairs) > 1:
@@ -87,7 +92,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
         def score(relations: RelationSet) -> float:
             return float(np.mean([placement_error(
                 place_relations(parts, relations, cf, pf, obs, rng,
-                                surface_weight=method.surface_weight)[0].transform, T,
+                                surface_weight=method.surface_weight,
+                                clearance_weight=method.clearance_weight)[0].transform, T,
                 np.concatenate(list(obs.values()))[::SCORE_STRIDE]) for cf, pf, obs, T in fitted]))
 
         contacts = {p: contact for p in pairs

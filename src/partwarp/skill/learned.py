@@ -1,7 +1,8 @@
 """What one demonstration taught: the :class:`Skill`, and its file.
 
-Skill file (``partwarp.skill``, version 3): one ``.npz`` without pickled objects, holding
-``pair/<child>/<parent>/{parent_indices,anchors,offsets}`` per pair with contact and ``meta``,
+Skill file (``partwarp.skill``, version 4): one ``.npz`` without pickled objects, holding
+``pair/<child>/<parent>/{parent_indices,anchors,offsets,gaps}`` per pair with contact (``gaps``
+from version 4) and ``meta``,
 a JSON string (method, categories, mode, parent mode, delta, k, relations, skipped pairs,
 relation-set scores, approach, settle, model sizes, info). The category models are not
 stored; give them to :meth:`Skill.load`.
@@ -29,7 +30,7 @@ from partwarp.skill.method import Method, get_method, unit_models
 from partwarp.skill.selection import Pair, RelationSet
 
 FORMAT_NAME = "partwarp.skill"
-FORMAT_VERSION = 3  # 2: the settle flag; 3: the parent's own pose mode
+FORMAT_VERSION = 4  # 2: the settle flag; 3: the parent's own pose mode; 4: the gaps
 _PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
 
 
@@ -71,7 +72,8 @@ class Skill:
         """Write the ``.npz`` skill file (format in the module docstring)."""
         path = Path(path)
         arrays = {f"pair/{c}/{p}/{key}": getattr(ip, key) for (c, p), ip in
-                  self.interactions.items() for key in _PAIR_ARRAYS}
+                  self.interactions.items() for key in (*_PAIR_ARRAYS, "gaps")
+                  if getattr(ip, key) is not None}
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "method": self.method.name,
                 "child_category": self.child_model.category,
                 "parent_category": self.parent_model.category, "mode": self.mode,
@@ -106,7 +108,8 @@ class Skill:
             if field == "anchors":
                 parent_indices, anchors, offsets = (arrays[f"pair/{c}/{p}/{f}"]
                                                     for f in _PAIR_ARRAYS)
-                interactions[(c, p)] = InteractionPoints(c, p, parent_indices, anchors, offsets)
+                interactions[(c, p)] = InteractionPoints(c, p, parent_indices, anchors, offsets,
+                                                         gaps=arrays.get(f"pair/{c}/{p}/gaps"))
         return cls(method, child_model, parent_model, interactions, _pairs(meta["relations"]),
                    _pairs(meta["skipped"]), {_pairs(s): v for s, v in meta["scores"]},
                    np.asarray(meta["approach"]), meta["settle"], meta["mode"],

@@ -16,7 +16,7 @@ import numpy as np
 
 from partwarp.category import WHOLE, CategoryModel
 from partwarp.object_fit import Variant
-from partwarp.skill.placement import SURFACE_WEIGHT
+from partwarp.skill.placement import CLEARANCE_WEIGHT, SURFACE_WEIGHT
 from partwarp.warp import FitOptions, ShapeModel
 
 
@@ -29,7 +29,10 @@ class Method:
     ``fit``: the settings of every fit of its units, in learning and in transfers;
     ``surface_weight``: the observed surfaces' share of the final pose fit
     (:func:`partwarp.skill.placement.fit_placement`; 0: the Kabsch alignment of the interaction
-    points alone); ``n_train``: training objects per category of its models (None: the run's);
+    points alone); ``clearance_weight``: the share of it that keeps the parent's interaction
+    points as clear of the child as in the demonstration
+    (:class:`partwarp.skill.placement.Clearance`; 0: none); ``n_train``: training objects per
+    category of its models (None: the run's);
     ``dense_whole``: their whole-object model registers as many CPD points per part as a part
     model (:func:`partwarp.category.train_category`); :mod:`partwarp.bench.lessons` trains a
     method's models apart when they differ from the run's.
@@ -40,12 +43,14 @@ class Method:
     select: bool
     fit: FitOptions = field(default_factory=FitOptions)
     surface_weight: float = SURFACE_WEIGHT
+    clearance_weight: float = CLEARANCE_WEIGHT
     n_train: int | None = None
     dense_whole: bool = False
 
     def __post_init__(self) -> None:
-        if not self.surface_weight >= 0:
-            raise ValueError(f"Method.surface_weight must be >= 0, got {self.surface_weight!r}")
+        for name in ("surface_weight", "clearance_weight"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"Method.{name} must be >= 0, got {getattr(self, name)!r}")
         if self.n_train is not None and self.n_train < 2:
             raise ValueError(f"Method.n_train must be None or at least 2, got {self.n_train!r}")
 
@@ -60,7 +65,7 @@ class Method:
 # trials (success 3 -> 1 of 20) while PSW's stayed the same.
 IW_RECIPE = Method("iw", "whole", False,
                    fit=FitOptions(n_refine=12, axis_scale=True, facing_margin=None),
-                   surface_weight=0.0, n_train=10, dense_whole=True)
+                   surface_weight=0.0, clearance_weight=0.0, n_train=10, dense_whole=True)
 
 # PSW's slender parts (a spout, a peg) may stretch along their axis: a skill learned on
 # teapots reaches a watering can's spout tip, twice as far out (docs/pouring.md)

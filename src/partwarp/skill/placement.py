@@ -8,7 +8,12 @@ transform (no scale) of the child is fitted to both at once by trimmed ICP:
 - every relation's virtual points onto its parent points, each relation weighing the same
   (together ``1``);
 - the child's observed start cloud onto the moved reconstructions, as in the paper
-  (correspondences respect part identity; together ``SURFACE_WEIGHT``).
+  (correspondences respect part identity; together ``SURFACE_WEIGHT``);
+- with a :class:`Clearance`, the parent's interaction points that come closer to the child's
+  reconstruction than they were in the demonstration, each pulling the nearest child point
+  back out to its gap (together ``CLEARANCE_WEIGHT``): the virtual points carry where a peg
+  was in the demonstration's handle, not how clear of it; in a tighter handle they can put it
+  against one side.
 
 The interaction points tie the placement to what each relation's own Kabsch pose says; the
 surfaces, with their long lever arms, pin the rotation better than points on a thin peg (the
@@ -34,7 +39,7 @@ higher up its side, and the relative pose alone sinks the bowl into the rim.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -42,6 +47,7 @@ from scipy.spatial import cKDTree
 from partwarp.geometry import (
     chamfer,
     estimate_normals,
+    invert_pose,
     kabsch,
     rotation_angle,
     transform_points,
@@ -62,8 +68,39 @@ RESTING_M = 0.015  # a demonstration whose child can move no further than this a
 # approach ends resting on the parent: its skill settles. Seen by the benchmark's cameras
 # (`train` objects, seeds 1000-1029), bowls set on mugs could move 0.9-5.0 mm (the contact is
 # hidden from them), mugs hung on pegs 52-69 mm (to the trunk)
+CLEARANCE_WEIGHT = 5.0  # the share of the final fit that pushes the child clear of the parent
 FACING_COS = 0.5  # parent surface within 60 degrees of square to the approach can stop the
 # child; one nearer parallel to it (a peg that a handle slides along) cannot, however close
+
+
+@dataclass(frozen=True, eq=False)
+class Clearance:
+    """The parent's interaction points kept as far from the child as in the demonstration:
+    ``surface`` (n, 3), the child's reconstruction at its start; ``points`` (m, 3), the parent
+    points of the chosen relations; ``gaps`` (m,), their distances to the child's
+    reconstruction at the demonstrated final pose; ``weight``: the share of the final fit that
+    a parent point closer than its gap can pull (together, all of them)."""
+
+    surface: np.ndarray
+    points: np.ndarray
+    gaps: np.ndarray
+    weight: float = CLEARANCE_WEIGHT
+    tree: cKDTree = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tree", cKDTree(self.surface))
+
+    def matches(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For the child moved by ``T``: (source (k, 3), start frame; target (k, 3); weights)
+        that push each nearest child point back out to its parent point's gap, for the k parent
+        points closer than their gaps."""
+        d, idx = self.tree.query(transform_points(invert_pose(T), self.points))
+        close = d < self.gaps
+        source = self.surface[idx[close]]
+        away = transform_points(T, source) - self.points[close]
+        away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
+        return (source, self.points[close] + self.gaps[close, None] * away,
+                np.full(int(close.sum()), self.weight / len(self.points)))
 
 
 @dataclass(frozen=True)
@@ -102,7 +139,8 @@ def relative_pose_error(T_a: np.ndarray, T_b: np.ndarray,
 def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.ndarray],
                   relations: Sequence[tuple[np.ndarray, np.ndarray]],
                   starts: Sequence[np.ndarray], rng: np.random.Generator, *,
-                  surface_weight: float = SURFACE_WEIGHT) -> Placement:
+                  surface_weight: float = SURFACE_WEIGHT,
+                  clearance: Clearance | None = None) -> Placement:
     """Fit one rigid transform of the child (module docstring).
 
     ``observed[a]`` (n_a, 3): the child's seen part ``a``; ``targets[a]`` (m_a, 3): its
@@ -110,7 +148,8 @@ def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.n
     ``relations``: per relation its child-side points (k, 3; the child at its start) and
     parent-side points (k, 3); ``starts``: (4, 4) initial guesses (the relations' own poses),
     the one ending with the lowest residual wins; ``surface_weight``: the surfaces' share
-    (0: the Kabsch alignment of the relations' points alone, interaction warping's final pose).
+    (0: the Kabsch alignment of the relations' points alone, interaction warping's final pose);
+    ``clearance``: keep the parent's points as clear of the child as in the demonstration.
     """
     names = [n for n in targets if n in observed]
     if not names or not relations:
@@ -126,8 +165,8 @@ def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.n
         clouds = [_subsample(np.asarray(observed[n]), ICP_POINTS, rng) for n in names]
         surfaces = [(cloud, cKDTree(targets[n]), np.asarray(targets[n]))
                     for cloud, n in zip(clouds, names, strict=True)]
-        T, residual = min((_icp(surfaces, pinned, T, surface_weight) for T in starts),
-                          key=lambda fit: fit[1])
+        T, residual = min((_icp(surfaces, pinned, T, surface_weight, clearance)
+                           for T in starts), key=lambda fit: fit[1])
     return Placement(T, residual, float(np.exp(-residual / CONFIDENCE_SCALE_M)))
 
 
@@ -139,10 +178,11 @@ def _residual(T: np.ndarray, pinned: tuple[np.ndarray, np.ndarray, np.ndarray]) 
 
 def _icp(surfaces: list[tuple[np.ndarray, cKDTree, np.ndarray]],
          pinned: tuple[np.ndarray, np.ndarray, np.ndarray], T: np.ndarray,
-         surface_weight: float) -> tuple[np.ndarray, float]:
+         surface_weight: float, clearance: Clearance | None) -> tuple[np.ndarray, float]:
     """Weighted trimmed ICP of ``surfaces`` (cloud, target tree, target points; together
     ``surface_weight``) with the fixed correspondences ``pinned`` (source, target, weights
-    summing to 1); the pose and the relations' weighted mean residual."""
+    summing to 1) and those of ``clearance``; the pose and the relations' weighted mean
+    residual."""
     source, target, weight = pinned
     n_surface = sum(len(cloud) for cloud, _, _ in surfaces)
     residual = np.inf
@@ -156,9 +196,11 @@ def _icp(surfaces: list[tuple[np.ndarray, cKDTree, np.ndarray]],
         d = np.concatenate(dists)
         keep = d <= np.quantile(d, 1.0 - ICP_TRIM)
         surface = np.full(int(keep.sum()), surface_weight / max(n_surface, 1))
-        T = kabsch(np.concatenate([np.concatenate(sources)[keep], source]),
-                   np.concatenate([np.concatenate(matches)[keep], target]),
-                   np.concatenate([surface, weight]))
+        sets = [(np.concatenate(sources)[keep], np.concatenate(matches)[keep], surface),
+                (source, target, weight)]
+        if clearance is not None:
+            sets.append(clearance.matches(T))
+        T = kabsch(*(np.concatenate(column) for column in zip(*sets, strict=True)))
         new_residual = _residual(T, pinned)
         if abs(residual - new_residual) < 1e-7:
             break

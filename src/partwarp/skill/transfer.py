@@ -16,12 +16,14 @@ from partwarp.object_fit import ObjectFit, fit_object
 from partwarp.observation import Observation, as_observation
 from partwarp.skill.interaction import (
     InteractionPoints,
+    reconstruction,
     surface_points,
 )
 from partwarp.skill.learned import Skill
 from partwarp.skill.method import Method, unit_clouds, unit_models
 from partwarp.skill.part_map import PartMap
 from partwarp.skill.placement import (
+    Clearance,
     Placement,
     backed_off,
     fit_placement,
@@ -88,11 +90,13 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
                               Mapping[str, ShapeModel]],
            relations: RelationSet, child_fit: ObjectFit, parent_fit: ObjectFit,
            observed: Mapping[str, np.ndarray], rng: np.random.Generator, *,
-           surface_weight: float) -> tuple[Placement, dict[Pair, np.ndarray]]:
+           surface_weight: float, clearance_weight: float = 0.0
+           ) -> tuple[Placement, dict[Pair, np.ndarray]]:
     """The final pose fitted to ``relations`` (:func:`fit_placement`, the surfaces weighing
-    ``surface_weight``), and each relation's own pose (the Kabsch alignment of its points
-    alone)."""
-    child_units = skill_parts[1]
+    ``surface_weight``, the parent points kept clear of the child with ``clearance_weight``
+    where their gaps are known), and each relation's own pose (the Kabsch alignment of its
+    points alone)."""
+    interactions, child_units = skill_parts[0], skill_parts[1]
     pairs = _point_pairs(*skill_parts, relations, child_fit, parent_fit)
     if not pairs:
         raise ValueError(f"none of the relations {relations} can be used: the observation lacks "
@@ -104,9 +108,14 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
         fit = child_fit.fits[c]
         points = fit.to_world(surface_points(child_units[c], fit.latent))
         targets.setdefault(c, []).append(transform_points(T, points))
+    gapped = [r for r in pairs if interactions[r].gaps is not None]
+    clearance = Clearance(reconstruction(child_fit.fits, child_units),
+                          np.concatenate([pairs[r][1] for r in gapped]),
+                          np.concatenate([interactions[r].gaps for r in gapped]),
+                          clearance_weight) if clearance_weight > 0 and gapped else None
     placement = fit_placement(observed, {c: np.concatenate(t) for c, t in targets.items()},
                               list(pairs.values()), list(poses.values()), rng,
-                              surface_weight=surface_weight)
+                              surface_weight=surface_weight, clearance=clearance)
     return placement, poses
 
 
@@ -131,7 +140,8 @@ def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
     placement, poses = place_relations((skill.interactions, child_units, parent_units),
                                        skill.relations, child_fit, parent_fit,
                                        unit_clouds(child.clouds, method), rng,
-                                       surface_weight=method.surface_weight)
+                                       surface_weight=method.surface_weight,
+                                       clearance_weight=method.clearance_weight)
     anchor = next((p for _, p in poses), skill.relations[0][1])
     approach = parent_fit.fits[anchor].pose[:3, :3] @ skill.approach
     child_points = {n: f.points(child_units[n]) for n, f in child_fit.fits.items()}
