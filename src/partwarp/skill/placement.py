@@ -149,7 +149,8 @@ def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.n
     parent-side points (k, 3); ``starts``: (4, 4) initial guesses (the relations' own poses),
     the one ending with the lowest residual wins; ``surface_weight``: the surfaces' share
     (0: the Kabsch alignment of the relations' points alone, interaction warping's final pose);
-    ``clearance``: keep the parent's points as clear of the child as in the demonstration.
+    ``clearance``: keep the parent's points as clear of the child as in the demonstration (a
+    term of the ICP with the surfaces; the Kabsch fit of ``surface_weight`` 0 has none).
     """
     names = [n for n in targets if n in observed]
     if not names or not relations:
