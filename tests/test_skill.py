@@ -205,39 +205,40 @@ def test_relation_selection_keeps_handle_on_branch(skills):
 
 UP, DOWN_AND_OUT, OUT, IN = ([0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [1.0, 0.0, 0.0],
                              [-1.0, 0.0, 0.0])
+BOWL = (("bowl", "cup"), ("bowl", "handle"))  # one child part near two parent parts
+MUG = (("cup", "branch"), ("handle", "branch"))  # two child parts about one parent part
 
 
-@pytest.mark.parametrize(("scores", "contacts", "chosen"), [
+@pytest.mark.parametrize(("pairs", "scores", "contacts", "chosen"), [
     # bowl on mug as measured: self-transfers cannot tell the sets apart; the mug's handle,
     # 11-13 mm below the bowl, on the same side as the rim, never touched it, so its relation is
     # no candidate whatever it scores, and the one pair left needs no scoring
-    ({("cup",): 3.07, ("handle",): 3.76, ("cup", "handle"): 3.18},
-     ((0.0003, UP), (0.0127, DOWN_AND_OUT)), ("cup",)),
-    ({("cup",): 4.09, ("handle",): 3.37, ("cup", "handle"): 3.94},
-     ((0.0003, UP), (0.0113, UP)), ("cup",)),
+    (BOWL, {(0,): 3.07, (1,): 3.76, (0, 1): 3.18}, ((0.0003, UP), (0.0127, DOWN_AND_OUT)), (0,)),
+    (BOWL, {(0,): 4.09, (1,): 3.37, (0, 1): 3.94}, ((0.0003, UP), (0.0113, UP)), (0,)),
+    # a seed-0 bowl whose rim contact came out sideways, opposite the handle's side (14.6 mm
+    # off): the handle is another parent part, it does not hold the rim from the other side
+    (BOWL, {(0,): 3.68, (1,): 3.67, (0, 1): 3.74},
+     ((0.00023, [-0.378, -0.897, 0.229]), (0.0146, [-0.052, 0.996, -0.071])), (0,)),
     # mug on rack: the peg lies between the cup's wall and the handle, and both hold it, even
     # with the wall five times as far as the handle
-    ({("cup",): 3.99, ("handle",): 0.97, ("cup", "handle"): 1.36},
-     ((0.0104, IN), (0.0011, OUT)), ("cup", "handle")),
+    (MUG, {(0,): 3.99, (1,): 0.97, (0, 1): 1.36}, ((0.0104, IN), (0.0011, OUT)), (0, 1)),
     # tied with the handle alone: the larger set wins
-    ({("cup",): 4.16, ("handle",): 1.56, ("cup", "handle"): 1.58},
-     ((0.0051, IN), (0.0046, OUT)), ("cup", "handle")),
+    (MUG, {(0,): 4.16, (1,): 1.56, (0, 1): 1.58}, ((0.0051, IN), (0.0046, OUT)), (0, 1)),
     # a set clearly worse than another is not taken for being larger
-    ({("cup",): 4.16, ("handle",): 1.2, ("cup", "handle"): 2.2},
-     ((0.0051, IN), (0.0046, OUT)), ("handle",)),
+    (MUG, {(0,): 4.16, (1,): 1.2, (0, 1): 2.2}, ((0.0051, IN), (0.0046, OUT)), (1,)),
     # held over a mug to pour, the child touches nothing (as a watering can's spout and body,
     # 1.45 times as far): only the closest pair places it, whatever the scores
-    ({("cup",): 1.0, ("handle",): 3.0, ("cup", "handle"): 1.1},
-     ((0.0285, UP), (0.0413, UP)), ("cup",)),
+    ((("spout", "cup"), ("body", "cup")), {(0,): 1.0, (1,): 3.0, (0, 1): 1.1},
+     ((0.0285, UP), (0.0413, UP)), (0,)),
 ])
-def test_relation_selection_keeps_every_relation_that_holds_the_child(scores, contacts, chosen):
-    pairs = [("child", "cup"), ("child", "handle")]
+def test_relation_selection_keeps_every_relation_that_holds_the_child(pairs, scores, contacts,
+                                                                      chosen):
     contact = {p: Contact(gap, np.asarray(side)) for p, (gap, side) in zip(pairs, contacts,
                                                                            strict=True)}
-    named = {tuple(("child", p) for p in key): v for key, v in scores.items()}
+    named = {tuple(pairs[i] for i in key): v for key, v in scores.items()}
     relations, tried = select_relations(pairs, named.__getitem__, contact)
-    assert relations == tuple(("child", p) for p in chosen)
-    assert tried == ({} if chosen == ("cup",) else named)
+    assert relations == tuple(pairs[i] for i in chosen)
+    assert tried == ({} if chosen == (0,) else named)  # (0,): the only candidate
 
 
 def test_transfer_to_own_objects_in_new_poses_reproduces_demo(demo, skills):

@@ -9,9 +9,14 @@ The candidates are the pairs whose parts touched in the demonstration (the calle
 ``contacts``: per pair, how close the reconstructed parts came and on which side of the parent
 part the child part lay): the closest pair, the pairs about as close (at most
 ``CONTACT_RATIO`` times its gap, plus ``CONTACT_SLACK_M`` for the reconstructions' error), and
-the pairs that hold the parent part from the other side (the child parts on either side of it;
-``OPPOSITE_COS``). A relation to a part the child was merely near, on the same side (a mug's
-handle, 7-17 mm below a bowl resting on its rim), says where the child was, not what held it:
+the pairs that hold the closest pair's parent part from the other side (the child parts on
+either side of it; ``OPPOSITE_COS``). Sides are compared for one parent part only: a bowl over a
+mug's rim and the mug's handle, which the bowl merely came near, are different parent parts,
+and the side of a contact between two nearly touching reconstructions turns with small changes
+of the fits (a seed-0 bowl's rim contact, seen by the cameras, turned from up and out to
+sideways, opposite the handle's, when the free-space term's occluders changed the fits). A
+relation to a part the child was merely near, on the same side (a mug's handle, 7-17 mm below
+a bowl resting on its rim), says where the child was, not what held it:
 self-transfers of the demonstration's own objects cannot tell it from the real one, while on
 new mugs it moves the bowl off the rim's centre (median 9-14 mm, against 1.4-1.9 mm by the cup
 alone; 15 trials on each of 4 demonstrations, 3 for the cup alone). A peg through a mug's
@@ -110,4 +115,5 @@ def touching_pairs(pairs: Sequence[Pair], contacts: Mapping[Pair, Contact]) -> l
     gap = contacts[closest].gap_m
     near = gap if gap > HOVER_M else CONTACT_RATIO * (gap + CONTACT_SLACK_M)
     return [p for p in pairs if contacts[p].gap_m <= near
-            or float(contacts[p].side @ contacts[closest].side) <= OPPOSITE_COS]
+            or (p[1] == closest[1]
+                and float(contacts[p].side @ contacts[closest].side) <= OPPOSITE_COS)]
