@@ -121,7 +121,7 @@ def with_gaps(interactions: Mapping[tuple[str, str], InteractionPoints],
             for pair, ip in interactions.items()}
 
 
-def reconstruction(fits: Mapping[str, Fit], models: Mapping[str, ShapeModel]) -> np.ndarray:
-    """(N, 3) world surface samples of every fitted unit, stretched as fitted."""
-    return np.concatenate([fit.to_world(surface_points(models[n], fit.latent))
-                           for n, fit in fits.items()])
+def reconstructions(fits: Mapping[str, Fit], models: Mapping[str, ShapeModel]
+                    ) -> dict[str, np.ndarray]:
+    """Unit -> (N, 3) world surface samples of its fit, stretched as fitted."""
+    return {n: fit.to_world(surface_points(models[n], fit.latent)) for n, fit in fits.items()}

@@ -18,7 +18,7 @@ from partwarp.skill.interaction import (
     K_ANCHORS,
     MAX_POINTS,
     find_interaction_points,
-    reconstruction,
+    reconstructions,
     with_gaps,
 )
 from partwarp.skill.learned import Skill
@@ -79,8 +79,8 @@ def learn_skill(demo: Demonstration, child_model: CategoryModel, parent_model: C
     if not interactions:
         raise ValueError(f"the child and parent never come within {delta} m of each other at the "
                          "demonstrated final pose: no interaction points, nothing to learn")
-    interactions = with_gaps(interactions, reconstruction(finals, child_units), parent_units,
-                             parent_fit.fits)
+    child_surface = np.concatenate(list(reconstructions(finals, child_units).values()))
+    interactions = with_gaps(interactions, child_surface, parent_units, parent_fit.fits)
     pairs = tuple(interactions)
     parts = (interactions, child_units, parent_units)
     if method.select and len(pairs) > 1:

@@ -16,8 +16,7 @@ from partwarp.object_fit import ObjectFit, fit_object
 from partwarp.observation import Observation, as_observation
 from partwarp.skill.interaction import (
     InteractionPoints,
-    reconstruction,
-    surface_points,
+    reconstructions,
 )
 from partwarp.skill.learned import Skill
 from partwarp.skill.method import Method, unit_clouds, unit_models
@@ -103,13 +102,12 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
                          f"their parts (child missing {child_fit.missing}, parent missing "
                          f"{parent_fit.missing})")
     poses = {r: kabsch(*pair) for r, pair in pairs.items()}
+    surfaces = reconstructions(child_fit.fits, child_units)
     targets: dict[str, list[np.ndarray]] = {}
     for (c, _), T in poses.items():
-        fit = child_fit.fits[c]
-        points = fit.to_world(surface_points(child_units[c], fit.latent))
-        targets.setdefault(c, []).append(transform_points(T, points))
+        targets.setdefault(c, []).append(transform_points(T, surfaces[c]))
     gapped = [r for r in pairs if interactions[r].gaps is not None]
-    clearance = Clearance(reconstruction(child_fit.fits, child_units),
+    clearance = Clearance(np.concatenate(list(surfaces.values())),
                           np.concatenate([pairs[r][1] for r in gapped]),
                           np.concatenate([interactions[r].gaps for r in gapped]),
                           clearance_weight) if clearance_weight > 0 and gapped else None
