@@ -152,3 +152,11 @@ def test_bad_per_category_units_are_refused_before_any_work(argv, message, capsy
 
     assert main(["bench", "--task", "mug-on-rack", *argv]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_cross_category_task_trains_on_its_teacher_and_on_its_own_category(capsys):
+    from partwarp.cli import main
+
+    assert main(["bench", "--task", "watering-can-over-mug", "--train-objects", "bowl=x"]) == 2
+    assert ("--train-objects bowl=...: watering-can-over-mug takes teapot, watering_can and mug "
+            "objects, not 'bowl'") in capsys.readouterr().err

@@ -137,6 +137,8 @@ def test_perceive_by_clicks_on_one_frame(tmp_path, capsys):
       "1,2", "--out", "p.json"], "--camera takes X,Y,Z"),
     (["skill", "transfer", "SKILL", "--child", "cup=c.ply", "--parent", "PARENT", "--part-map",
       "cup", "--out", "p.json"], "part map item 'cup' is not learned=observed"),
+    (["skill", "transfer", "SKILL", "--child", "cup=c.ply", "--parent", "PARENT",
+      "--child-category", "watering_can", "--out", "p.json"], "--child-category needs --part-map"),
     (["skill", "learn", "--demo", "demo.npz", "--models", "models", "--camera", "1,2,x",
       "--out", "s.npz"], "--camera takes X,Y,Z"),
 ])

@@ -163,16 +163,25 @@ def can_bench(trainer):
 
 def test_a_teapot_skill_pours_from_watering_cans_through_the_part_map(can_bench, world):
     from partwarp.bench.trial import run_trial_details
+    from partwarp.skill import learn_skill, transfer
 
     lesson = can_bench.lessons[0]
-    skill = lesson.skills["psw"]
-    assert (lesson.demo.child_category, skill.child_model.category) == ("teapot", "teapot")
-    assert "lid" in skill.child_model.part_names
+    skill = lesson.skills["psw"]  # learned on a teapot, retargeted onto the can's own models
+    assert lesson.demo.child_category == "teapot"
+    assert (skill.child_model.category, skill.info["retargeted_from"]) == ("watering_can",
+                                                                           "teapot")
+    assert all("lid" not in pair for pair in (*skill.interactions, *skill.relations))
+    # the other way: the can fitted with the teapot's models, the lid left out
+    teapot_skill = learn_skill(lesson.demo, lesson.models["teapot"], lesson.models["mug"],
+                               self_trials=0)
     for i in range(can_bench.config.trials):
         trial = run_trial_details(can_bench, i, world)
         assert trial.scene.child.category == "watering_can"
         psw, oracle = trial.rows["psw"], trial.rows["oracle"]
         assert oracle.result.success and psw.result.error is None, psw.result.error
-        assert "lid" in psw.transfer.child_fit.missing  # no counterpart: not fitted, not used
-        assert all("lid" not in pair for pair in psw.transfer.relations)
+        assert sorted(psw.transfer.child_fit.fits) == ["body", "handle", "spout"]
         assert psw.result.poured is not None and psw.result.offset_m is not None
+        as_teapot = transfer(teapot_skill, trial.child_seen, trial.parent_seen,
+                             part_map=get_task("watering-can-over-mug").part_map)
+        assert "lid" in as_teapot.child_fit.missing  # no counterpart: not fitted, not used
+        assert all("lid" not in pair for pair in as_teapot.relations)

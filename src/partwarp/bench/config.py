@@ -67,10 +67,6 @@ class BenchConfig:
         if self.segmentation not in SEGMENTATIONS:
             raise ValueError(f"segmentation must be one of {SEGMENTATIONS}, got "
                              f"{self.segmentation!r}")
-        if self.segmentation == "models" and task.learn_child:
-            raise ValueError(f"segmentation 'models' needs a model of the child's own category; "
-                             f"{self.task} learns from {task.learn_child} demonstrations and "
-                             f"has no {task.child} model (use 'prompts' or 'truth')")
         for dist in (self.test_dist, self.train_dist):  # before any training, not after it
             for category in {task.child, task.teacher, task.parent}:
                 get_family(category).check_dist(dist)

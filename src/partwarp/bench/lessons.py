@@ -9,7 +9,10 @@ a run with ``demos = K`` are the first K of any longer run's, and no trial's tes
 a training draw. A method whose recipe trains its models otherwise (:func:`model_recipe`: IW's
 on 10 objects, its whole-object model with dense CPD) gets models of its own, trained on the
 first ``n`` of the same series from the stream ``[seed, LESSON_STREAM, d, MODELS_STREAM, n]``:
-the run's own models, demonstration and other skills are what they are without it.
+the run's own models, demonstration and other skills are what they are without it. A
+cross-category task (one with a part map: watering cans taught by teapots) then trains the
+child's own category models too, from the lesson's stream after its skills, and retargets
+every skill onto them (:mod:`partwarp.skill.retarget`).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from partwarp.objects.base import PartObject
 from partwarp.sim.world import World
 from partwarp.skill import Demonstration, Skill, learn_skill
 from partwarp.skill.method import get_method
+from partwarp.skill.retarget import retarget
 from partwarp.tasks import Scene, Task, get_task, sample_scene
 
 LESSON_STREAM = stream_key("lesson")
@@ -106,7 +110,8 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options,
                     frames_to=frames_to)
     task = get_task(config.task)  # a lesson's steps: its category models, demonstration, skills
-    models = len({task.teacher, task.parent}) * len(model_recipes(config))
+    categories = {task.teacher, task.parent, task.child if task.part_map else task.teacher}
+    models = len(categories) * len(model_recipes(config))
     steps = models + 1 + len(config.methods)
     bar = tqdm(total=config.demos * steps, desc=f"{config.task}: learning from demonstrations",
                unit="step", disable=not progress, file=sys.stderr)
@@ -158,18 +163,17 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
     # one BLAS thread, as in the trials' workers: the same arithmetic in any process
     with threadpool_limits(1), World() as world:
         recipes = model_recipes(config)
-        objects = {n: {c: list(given[c][:n]) if c in given
-                       else get_family(c).sample_many(config.train_dist, n, seed)
-                       for c in (task.teacher, task.parent)} for n, _ in recipes}
+        objects = {n: {c: _drawn(config, given, c, n, seed) for c in (task.teacher, task.parent)}
+                   for n, _ in recipes}
         models: dict[Recipe, dict[str, CategoryModel]] = {}
         for recipe in recipes:  # the run's own first, from the lesson's stream
-            n, dense = recipe
+            n, _ = recipe
             own = recipe != recipes[0]
             stream = np.random.default_rng([*seed, MODELS_STREAM, n]) if own else rng
-            whole = {"dense_whole": True} if dense else {}  # the run's models: keys as before
             models[recipe] = {}
             for category, objs in objects[n].items():
-                models[recipe][category] = trainer(objs, stream, **train_options, **whole)
+                models[recipe][category] = trainer(objs, stream, **train_options,
+                                                   **_whole_of(recipe))
                 step()
         child, parent = _demo_objects(task, objects[config.n_train], config, rng)
         scene = sample_scene(child, parent, rng)
@@ -188,7 +192,29 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
                                     rng=np.random.default_rng([*seed, stream_key(m)]),
                                     mode=config.pose_mode, delta=task.interaction_m)
             step()
+        if task.part_map is not None:  # after the demonstration: its draws stay as they were
+            for recipe in recipes:
+                objs = _drawn(config, given, task.child, recipe[0], seed)
+                models[recipe][task.child] = trainer(objs, rng, **train_options,
+                                                     **_whole_of(recipe))
+                step()
+            skills = {m: retarget(s, models[model_recipe(config, m)][task.child], task.part_map)
+                      for m, s in skills.items()}
     return Lesson(index, seed, demo, scene, skills, models[recipes[0]])
+
+
+def _whole_of(recipe: Recipe) -> dict[str, bool]:
+    """The trainer's options for a recipe's whole-object model (none for the run's own: its
+    cache keys stay as before)."""
+    return {"dense_whole": True} if recipe[1] else {}
+
+
+def _drawn(config: BenchConfig, given: Mapping[str, Sequence[PartObject]], category: str, n: int,
+           seed: tuple[int, ...]) -> list[PartObject]:
+    """A lesson's first ``n`` training objects of ``category``: given, or built-in draws."""
+    if category in given:
+        return list(given[category][:n])
+    return get_family(category).sample_many(config.train_dist, n, seed)
 
 
 def _demo_objects(task: Task, objects: Mapping[str, Sequence[PartObject]], config: BenchConfig,

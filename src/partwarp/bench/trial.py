@@ -139,8 +139,7 @@ def run_trial_details(bench: Bench, index: int, world: World,
                 raise unseen
             else:
                 moved = transfer(lesson.skills[row], child_seen, parent_seen,
-                                 rng=np.random.default_rng([config.seed, index, stream_key(row)]),
-                                 part_map=task.part_map)
+                                 rng=np.random.default_rng([config.seed, index, stream_key(row)]))
                 placement = moved.placement
             timings["transfer_s"] = time.perf_counter() - start
             start = time.perf_counter()

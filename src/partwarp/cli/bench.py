@@ -183,12 +183,16 @@ def _check_categories(args: argparse.Namespace) -> None:
     from partwarp.tasks import get_task
 
     task = get_task(args.task)
-    for flag, specs, child in (("--train-objects", args.train_objects, task.teacher),
-                               ("--test-objects", args.test_objects, task.child)):
+    # a cross-category task also trains the child's own models (partwarp.skill.retarget)
+    trained = dict.fromkeys((task.teacher, task.child if task.part_map else task.teacher,
+                             task.parent))
+    for flag, specs, takes in (("--train-objects", args.train_objects, list(trained)),
+                               ("--test-objects", args.test_objects, [task.child, task.parent])):
         for category, _ in map(_split, specs):
-            if category not in (child, task.parent):
-                raise ValueError(f"{flag} {category}=...: {args.task} takes {child} and "
-                                 f"{task.parent} objects, not {category!r}")
+            if category not in takes:
+                raise ValueError(f"{flag} {category}=...: {args.task} takes "
+                                 f"{', '.join(takes[:-1])} and {takes[-1]} objects, not "
+                                 f"{category!r}")
 
 
 def _units(args: argparse.Namespace) -> tuple[dict[str, str], dict[str, float]]:

@@ -59,6 +59,10 @@ def add_parser(groups: argparse._SubParsersAction) -> None:
                       help="the child is of another category than the skill's: its parts as "
                       "the skill's, e.g. body=body,spout=spout,handle=handle for a watering can "
                       "and a teapot skill (learned parts left out take no part)")
+    move.add_argument("--child-category", metavar="CATEGORY",
+                      help="with --part-map: the child's own category, whose model in --models "
+                      "the skill is retargeted onto (e.g. watering_can; more accurate than "
+                      "fitting the child with the skill's models, the default)")
     _add_camera_option(move, "the clouds")
     move.add_argument("--cameras-from", type=Path, metavar="FRAMES",
                       help="the cameras' positions from the frames folder the clouds were "
@@ -184,9 +188,12 @@ def _transfer(args: argparse.Namespace) -> int:
     from partwarp.observation import Observation
     from partwarp.skill import PartMap, Skill, transfer
     from partwarp.skill.learned import FORMAT_NAME, FORMAT_VERSION, SkillFileError
+    from partwarp.skill.retarget import retarget
 
     check_output(args.out, args.force)
     part_map = None if args.part_map is None else PartMap.parse(args.part_map)
+    if args.child_category is not None and part_map is None:
+        raise ValueError("--child-category needs --part-map: which of its parts are the skill's")
     views = np.array([_camera(text) for text in args.camera]).reshape(-1, 3)
     if args.cameras_from is not None:
         from partwarp.perception import load_frames
@@ -200,6 +207,9 @@ def _transfer(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.skill} does not say where its models are: pass --models")
     skill = Skill.load(args.skill, load_model(folder, meta["child_category"]),
                        load_model(folder, meta["parent_category"]))
+    if args.child_category is not None and part_map is not None:  # both, or refused above
+        skill = retarget(skill, load_model(folder, args.child_category), part_map)
+        part_map = None
     result = transfer(skill, Observation(_read_clouds(args.child, "child"), views),
                       Observation(_read_clouds(args.parent, "parent"), views), rng=args.seed,
                       part_map=part_map)

@@ -79,8 +79,9 @@ class InteractionPoints:
                             stretch=False)
 
 
-def surface_points(model: ShapeModel, latent: np.ndarray) -> np.ndarray:
-    """(N, 3) warped surface samples in the model frame (the mesh vertices left out)."""
+def surface_points(model: ShapeModel, latent: np.ndarray | None) -> np.ndarray:
+    """(N, 3) warped surface samples in the model frame (the mesh vertices left out; None:
+    the mean shape)."""
     return model.generate_points(latent)[: model.n_points]
 
 

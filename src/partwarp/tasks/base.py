@@ -51,7 +51,8 @@ class Task:
     liquid poured from the placed child must land in the parent, :mod:`partwarp.bench.pour`);
     ``learn_child``: the category whose demonstrations teach the skill, when it is not the
     child's (cross-category transfer), with ``part_map``: that category's part -> the child's
-    part (parts without a counterpart take no part in the transfer).
+    part (parts without a counterpart take no part in the transfer; the benchmark retargets
+    the skills onto the child's own category models, :mod:`partwarp.skill.retarget`).
     """
 
     name: str

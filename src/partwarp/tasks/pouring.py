@@ -10,7 +10,8 @@ vessel is ``CLEAR_M`` above the mug and the table. Success is judged by pouring
 from the rim's centre.
 
 ``watering-can-over-mug`` transfers a skill learned on teapots (``learn_child``) to watering
-cans through ``PART_MAP``; the teapot's lid has no counterpart.
+cans through ``PART_MAP``, retargeted onto the cans' own models (:mod:`partwarp.skill.retarget`);
+the teapot's lid has no counterpart.
 """
 
 from __future__ import annotations
