@@ -158,5 +158,5 @@ def test_a_cross_category_task_trains_on_its_teacher_and_on_its_own_category(cap
     from partwarp.cli import main
 
     assert main(["bench", "--task", "watering-can-over-mug", "--train-objects", "bowl=x"]) == 2
-    assert ("--train-objects bowl=...: watering-can-over-mug takes teapot, watering_can and mug "
+    assert ("--train-objects bowl=...: watering-can-over-mug takes teapot, mug and watering_can "
             "objects, not 'bowl'") in capsys.readouterr().err

@@ -110,8 +110,7 @@ def prepare(config: BenchConfig, train_objects: Mapping[str, Sequence[PartObject
     learn = partial(_learn_lesson, config, dict(train_objects or {}), trainer, train_options,
                     frames_to=frames_to)
     task = get_task(config.task)  # a lesson's steps: its category models, demonstration, skills
-    categories = {task.teacher, task.parent, task.child if task.part_map else task.teacher}
-    models = len(categories) * len(model_recipes(config))
+    models = len(set(task.trained)) * len(model_recipes(config))
     steps = models + 1 + len(config.methods)
     bar = tqdm(total=config.demos * steps, desc=f"{config.task}: learning from demonstrations",
                unit="step", disable=not progress, file=sys.stderr)

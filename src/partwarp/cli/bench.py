@@ -183,10 +183,7 @@ def _check_categories(args: argparse.Namespace) -> None:
     from partwarp.tasks import get_task
 
     task = get_task(args.task)
-    # a cross-category task also trains the child's own models (partwarp.skill.retarget)
-    trained = dict.fromkeys((task.teacher, task.child if task.part_map else task.teacher,
-                             task.parent))
-    for flag, specs, takes in (("--train-objects", args.train_objects, list(trained)),
+    for flag, specs, takes in (("--train-objects", args.train_objects, list(task.trained)),
                                ("--test-objects", args.test_objects, [task.child, task.parent])):
         for category, _ in map(_split, specs):
             if category not in takes:

@@ -74,6 +74,12 @@ class Task:
         """The category the skill is demonstrated and learned on."""
         return self.learn_child or self.child
 
+    @property
+    def trained(self) -> tuple[str, ...]:
+        """The categories a lesson trains models of: the teacher's and the parent's, and for
+        cross-category transfer the child's own (the skills are retargeted onto them)."""
+        return (self.teacher, self.parent, *((self.child,) if self.part_map else ()))
+
     def has_frames(self, child: PartObject, parent: PartObject) -> bool:
         """Whether the expert can place ``child`` on ``parent`` (both carry the task frames and
         sizes it needs), so that there is an oracle, a solvable check and an offset."""
