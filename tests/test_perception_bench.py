@@ -69,11 +69,11 @@ def test_the_frames_are_saved_for_the_demonstration_and_every_trial(perceived):
     assert saved[0].truth_names[0] == "child/cup"
 
 
-def test_models_segmentation_needs_the_childs_own_category():
-    with pytest.raises(ValueError, match="has no watering_can model"):
-        BenchConfig("watering-can-over-mug", segmentation="models")
+def test_an_unknown_segmentation_is_refused():
     with pytest.raises(ValueError, match="segmentation must be one of"):
         BenchConfig("mug-on-rack", segmentation="sam")
+    # a cross-category lesson trains the child's own model too (test_pour), which segments it
+    assert BenchConfig("watering-can-over-mug", segmentation="models").segmentation == "models"
 
 
 def test_frames_get_the_runs_depth_noise_and_dropped_pixels(perceived):

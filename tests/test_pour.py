@@ -171,6 +171,7 @@ def test_a_teapot_skill_pours_from_watering_cans_through_the_part_map(can_bench,
     assert (skill.child_model.category, skill.info["retargeted_from"]) == ("watering_can",
                                                                            "teapot")
     assert all("lid" not in pair for pair in (*skill.interactions, *skill.relations))
+    assert lesson.models["watering_can"] is skill.child_model  # perception by models uses it
     # the other way: the can fitted with the teapot's models, the lid left out
     teapot_skill = learn_skill(lesson.demo, lesson.models["teapot"], lesson.models["mug"],
                                self_trials=0)
