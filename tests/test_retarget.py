@@ -1,6 +1,7 @@
 """Retargeting a skill onto another category's models: a slender part's free end is found on
 built-in spouts, a point keeps its place beyond the spout's tip, the learned parts left out of
-the map drop out, and a map naming a part the target model lacks is refused."""
+the map drop out, the retargeted skill's file loads with the target's models, and a map
+naming a part the target model lacks is refused."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from partwarp.objects import get_family
-from partwarp.skill import InteractionPoints, PartMap, Skill
+from partwarp.skill import InteractionPoints, PartMap, Skill, SkillFileError
 from partwarp.skill.interaction import surface_points
 from partwarp.skill.method import get_method
 from partwarp.skill.retarget import free_end, retarget
@@ -69,6 +70,18 @@ def test_a_point_beyond_the_teapot_spout_tip_stays_beyond_the_can_spout_tip(mode
     assert moved.child_model is can and moved.relations == (("spout", "cup"),)
     assert list(moved.interactions) == [("spout", "cup")]  # the lid has no counterpart
     assert moved.info["retargeted_from"] == "teapot"
+
+
+def test_a_retargeted_skill_saves_and_loads_with_the_targets_models(models, tmp_path):
+    teapot, can = models["teapot"][1], models["watering_can"][1]
+    tip, direction = free_end(surface_points(teapot.parts["spout"], None))
+    moved = retarget(_skill(teapot, {("spout", "cup"): tip + 0.03 * direction}), can, PART_MAP)
+    loaded = Skill.load(moved.save(tmp_path / "can.npz"), can, teapot)
+    assert loaded.child_model.category == "watering_can"
+    assert loaded.info["retargeted_from"] == "teapot"
+    assert np.allclose(_virtual(loaded, ("spout", "cup")), _virtual(moved, ("spout", "cup")))
+    with pytest.raises(SkillFileError, match="skill for watering_can on teapot"):
+        Skill.load(tmp_path / "can.npz", teapot, teapot)
 
 
 def test_a_map_onto_a_part_the_target_lacks_is_refused(models):
