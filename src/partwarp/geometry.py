@@ -133,6 +133,13 @@ def principal_axis(points: np.ndarray) -> tuple[np.ndarray, float]:
     return vt[0], float(sv[1] / sv[0])
 
 
+def outward_axis(points: np.ndarray) -> np.ndarray:
+    """(3,) unit main axis of (n, 3) points (:func:`principal_axis`), pointing away from the
+    origin (an object's base: out along a spout or a peg)."""
+    axis = principal_axis(points)[0]
+    return axis if points.mean(axis=0) @ axis >= 0 else -axis
+
+
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     """Angle in radians of the rotation that takes ``R_a`` to ``R_b``."""
     cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from partwarp.category import WHOLE, CategoryModel
-from partwarp.geometry import make_pose, principal_axis, transform_points
+from partwarp.geometry import make_pose, outward_axis, principal_axis, transform_points
 from partwarp.skill.interaction import InteractionPoints, surface_points
 from partwarp.skill.learned import Skill
 from partwarp.skill.method import unit_models
@@ -46,7 +46,9 @@ def retarget(skill: Skill, model: CategoryModel, part_map: PartMap) -> Skill:
     units: dict[str, str] = {WHOLE: WHOLE} if whole else dict(part_map.pairs)
     sources = unit_models(skill.child_model, skill.method)
     targets = unit_models(model, skill.method)
-    interactions = {(units[c], p): _moved(ip, units[c], sources[c], targets[units[c]], skill.k)
+    carried = {c for c, _ in skill.interactions if c in units}
+    carriers = {c: _Carrier(sources[c], targets[units[c]]) for c in carried}
+    interactions = {(units[c], p): carriers[c].moved(ip, units[c], skill.k)
                     for (c, p), ip in skill.interactions.items() if c in units}
     relations = tuple((units[c], p) for c, p in skill.relations if c in units)
     if not relations:
@@ -59,16 +61,23 @@ def retarget(skill: Skill, model: CategoryModel, part_map: PartMap) -> Skill:
               "part_map": ",".join(f"{a}={b}" for a, b in part_map.pairs.items())})
 
 
-def _moved(ip: InteractionPoints, unit: str, source: ShapeModel, target: ShapeModel,
-           k: int) -> InteractionPoints:
-    """``ip``'s virtual points carried from ``source``'s mean shape onto ``target``'s."""
-    old, new = surface_points(source, None), surface_points(target, None)
-    local = (old[ip.anchors] + ip.offsets).mean(axis=1)
-    moved = transform_points(_alignment(old, new, slender(source) and slender(target)), local)
-    _, anchors = cKDTree(new).query(moved, k=min(k, len(new)))
-    anchors = anchors.reshape(len(moved), -1)
-    return dataclasses.replace(ip, child=unit, anchors=anchors.astype(np.int64),
-                               offsets=moved[:, None, :] - new[anchors])
+class _Carrier:
+    """Carries virtual points from one unit model's mean shape onto another's: put on each
+    other once (:func:`_alignment`), then each point re-anchored on the target's points."""
+
+    def __init__(self, source: ShapeModel, target: ShapeModel) -> None:
+        self.old, self.new = surface_points(source, None), surface_points(target, None)
+        self.move = _alignment(self.old, self.new, slender(source) and slender(target))
+        self.tree = cKDTree(self.new)
+
+    def moved(self, ip: InteractionPoints, unit: str, k: int) -> InteractionPoints:
+        """``ip``'s virtual points on the target, as the child side of ``unit``."""
+        local = (self.old[ip.anchors] + ip.offsets).mean(axis=1)
+        moved = transform_points(self.move, local)
+        _, anchors = self.tree.query(moved, k=min(k, len(self.new)))
+        anchors = anchors.reshape(len(moved), -1)
+        return dataclasses.replace(ip, child=unit, anchors=anchors.astype(np.int64),
+                                   offsets=moved[:, None, :] - self.new[anchors])
 
 
 def _alignment(old: np.ndarray, new: np.ndarray, by_end: bool) -> np.ndarray:
@@ -85,10 +94,8 @@ def free_end(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A slender part's tip (3,) and the unit direction (3,) of its last ``END_M``, pointing
     out (its far end along the main axis is the one away from the object's origin); the tip
     is the centre of the points within ``RIM_M`` of the end along that direction."""
-    centroid = points.mean(axis=0)
-    axis, _ = principal_axis(points)
-    axis = axis if centroid @ axis >= 0 else -axis
-    along = (points - centroid) @ axis
+    axis = outward_axis(points)
+    along = (points - points.mean(axis=0)) @ axis
     end = points[along > along.max() - END_M]
     direction, _ = principal_axis(end)
     direction = direction if direction @ axis >= 0 else -direction

@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from partwarp.conventions import Mode
-from partwarp.geometry import principal_axis, skew
+from partwarp.geometry import outward_axis, skew
 from partwarp.warp.coarse import Groups, match_points
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
@@ -42,8 +42,7 @@ class Problem:
         self.comps = self.model.components[:, :n]  # (d, N, 3)
         centroid = self.base.mean(axis=0)
         centred = self.base - centroid
-        axis = principal_axis(self.base)[0]  # model frame
-        self.main_axis = axis if centroid @ axis >= 0 else -axis  # away from the origin
+        self.main_axis = outward_axis(self.base)  # model frame
         # a stretch keeps the free end in place (a spout's tip: the origin is at the base)
         self.stretch_centre = centroid + self.main_axis * float((centred @ self.main_axis).max())
         if self.upright_start is not None:  # the roll prior's axis, in the world
