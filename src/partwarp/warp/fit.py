@@ -195,9 +195,13 @@ def fit_shape(
         groups = label_groups([np.asarray(o)[keep] for o in observed_labels], model_labels,
                               len(x), model.n_points)
 
+    is_slender = slender(model)
+    if is_slender:
+        opt = replace(opt, visible_weight=opt.slender_visible_weight,
+                      visible_trim=opt.slender_visible_trim)
     # the fit's matrices are small: BLAS threads only contend, most on a busy machine
     with threadpool_limits(limits=1, user_api="blas"):
-        stretching = opt.stretch_std is not None and slender(model)
+        stretching = opt.stretch_std is not None and is_slender
         same_starts = copy.deepcopy(rng) if stretching else rng
         fit = _fit(model, x, groups, mode, replace(opt, stretch_std=None), (views, hiding), rng,
                    start_time)

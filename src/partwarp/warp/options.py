@@ -30,6 +30,9 @@ class FitOptions:
     observed points, with total weight ``visible_weight`` and the worst ``visible_trim`` dropped:
     the one-sided Chamfer alone cannot tell a cup from the same cup upside down, nor penalise
     surface invented where the cameras saw free space (a peg reconstructed longer than it is).
+    A :func:`~partwarp.warp.fit.slender` model's free end is a small share of the surface the
+    cameras see, about what the trim drops: such models get ``slender_visible_weight`` and
+    ``slender_visible_trim`` instead (a spout reconstructed past its tip otherwise pays nothing).
     Needs outward normals (models trained from meshes) and a cloud that holds all the cameras
     saw of the part; what else they saw (``fit_shape``'s ``occluders``: the object's other
     parts) may hide model points behind it (a handle behind its cup). ``visible_points``: model
@@ -66,6 +69,8 @@ class FitOptions:
     min_points: int = 10
     visible_weight: float = 1.0
     visible_trim: float = 0.05
+    slender_visible_weight: float = 3.0
+    slender_visible_trim: float = 0.02
     visible_points: int = 500
     facing_margin: float | None = 0.3
     free_tilt: bool = False
@@ -89,7 +94,7 @@ class FitOptions:
         if self.facing_margin is not None and not -1.0 < self.facing_margin <= 1.0:
             raise ValueError(f"FitOptions.facing_margin is a cosine in (-1, 1] or None, got "
                              f"{self.facing_margin!r}")
-        for name in ("trim", "visible_trim"):
+        for name in ("trim", "visible_trim", "slender_visible_trim"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise ValueError(f"FitOptions.{name} is a fraction of matches dropped, in "
                                  f"[0, 1); got {getattr(self, name)!r}")
@@ -99,6 +104,7 @@ class FitOptions:
         if self.stretch_std is not None and not self.stretch_std > 0:
             raise ValueError(f"FitOptions.stretch_std must be positive or None, got "
                              f"{self.stretch_std!r}")
-        for name in ("point_weight", "prior_weight", "visible_weight", "roll_weight"):
+        for name in ("point_weight", "prior_weight", "visible_weight", "slender_visible_weight",
+                     "roll_weight"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"FitOptions.{name} must be >= 0, got {getattr(self, name)!r}")
