@@ -220,22 +220,19 @@ MUG = (("cup", "branch"), ("handle", "branch"))  # two child parts about one par
     (BOWL, {(0,): 3.68, (1,): 3.67, (0, 1): 3.74},
      ((0.00023, [-0.378, -0.897, 0.229]), (0.0146, [-0.052, 0.996, -0.071])), (0,)),
     # mug on rack: the peg lies between the cup's wall and the handle, and both hold it, even
-    # with the wall five times as far as the handle: both are candidates (scored), and both
-    # relations win where they transfer the demonstration onto itself clearly better
-    (MUG, {(0,): 3.99, (1,): 2.4, (0, 1): 1.36}, ((0.0104, IN), (0.0011, OUT)), (0, 1)),
-    # tied with the handle alone (as measured, 0.97 against 1.36): the smaller set wins
-    (MUG, {(0,): 3.99, (1,): 0.97, (0, 1): 1.36}, ((0.0104, IN), (0.0011, OUT)), (1,)),
-    (MUG, {(0,): 4.16, (1,): 1.58, (0, 1): 1.56}, ((0.0051, IN), (0.0046, OUT)), (1,)),
-    # the handle's and the wall's relations about as good alone: the demonstration cannot tell
-    # which matters, and both are kept
-    (MUG, {(0,): 1.2, (1,): 1.3, (0, 1): 1.1}, ((0.0051, IN), (0.0046, OUT)), (0, 1)),
+    # with the wall five times as far as the handle
+    (MUG, {(0,): 3.99, (1,): 0.97, (0, 1): 1.36}, ((0.0104, IN), (0.0011, OUT)), (0, 1)),
+    # tied with the handle alone: the larger set wins
+    (MUG, {(0,): 4.16, (1,): 1.56, (0, 1): 1.58}, ((0.0051, IN), (0.0046, OUT)), (0, 1)),
+    # a set clearly worse than another is not taken for being larger
+    (MUG, {(0,): 4.16, (1,): 1.2, (0, 1): 2.2}, ((0.0051, IN), (0.0046, OUT)), (1,)),
     # held over a mug to pour, the child touches nothing (as a watering can's spout and body,
     # 1.45 times as far): only the closest pair places it, whatever the scores
     ((("spout", "cup"), ("body", "cup")), {(0,): 1.0, (1,): 3.0, (0, 1): 1.1},
      ((0.0285, UP), (0.0413, UP)), (0,)),
 ])
-def test_relation_selection_keeps_the_relations_the_demonstration_needs(pairs, scores,
-                                                                        contacts, chosen):
+def test_relation_selection_keeps_every_relation_that_holds_the_child(pairs, scores, contacts,
+                                                                      chosen):
     contact = {p: Contact(gap, np.asarray(side)) for p, (gap, side) in zip(pairs, contacts,
                                                                            strict=True)}
     named = {tuple(pairs[i] for i in key): v for key, v in scores.items()}

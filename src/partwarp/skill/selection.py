@@ -32,20 +32,15 @@ came 25.7-31.2 mm from the mug's cup, its body 41.3-44.2 mm, a ratio (1.4-1.6) t
 demonstrations, seed 1001), it held the spout's tip 38-63 mm off the cup's centre on 5 new cans
 (no pour reached the cup); the spout's relation alone, 2-24 mm (3 of 5 poured into it).
 
-Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied.
-The smallest tied set that is the only tied one of its size wins: a relation is added only
-where the demonstration singles out no smaller set, and where tied sets of one size say it
-cannot tell which part matters (a mug's handle and cup wall about as good alone), the larger
-set keeps them all (a search that leaves no size singled out: the largest tied set, then the
-one whose pairs lie closest, then the lowest score). Before, the largest tied set won, and the
-choice was a coin flip: a set's score moves with the demonstration's own fit from one draw to
-the next (seed-1000 mug demonstrations, draws of the learning stream alone: the handle's
-relation 0.4-2.9 mm, mean over 2 re-posed copies, both relations 0.8-3.8), so both were
-chosen in some draws and the handle's alone in others, in 6 of 10 demonstrations (with 6
-copies, still in 3 of 5), while both never scored clearly better than the handle's alone.
-The larger set had won with the paper's surface-only final fit (40 against 36 of 45 trials, 3
-demonstrations); with :mod:`partwarp.skill.placement`'s, keeping both regardless did worse (84
-against 94 of 100 `wide` trials, seed 1000).
+Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied and
+the largest of them wins (then the one whose pairs lie closest, then the lowest score): a set
+is given up only for one that transfers the demonstration onto itself clearly better. Measured
+with the paper's surface-only final fit, where small score differences came from the fits of
+the demonstration's own objects: on mug on rack, both relations scored up to 1.4 times the
+handle's alone, and still hung `wide` mugs better (40 against 36 of 45 trials on 3 such
+demonstrations). With the final fit of :mod:`partwarp.skill.placement`, the handle's relation
+alone self-transfers 3-7 times better than both on most mug demonstrations and is kept there;
+keeping both regardless did worse (84 against 94 of 100 `wide` trials, seed 1000).
 """
 
 from __future__ import annotations
@@ -109,11 +104,7 @@ def select_relations(pairs: Sequence[Pair], score: Callable[[RelationSet], float
     scores = search(pairs, score)
     best = min(scores.values())
     tied = [s for s, v in scores.items() if v <= best * (1.0 + SCORE_TOLERANCE)]
-    # the fewest relations the demonstration singles out: tied sets of one size say it cannot
-    # tell which part matters, and a larger set keeps them all
-    singled_out = [s for s in tied if sum(len(t) == len(s) for t in tied) == 1]
-    if singled_out:
-        return min(singled_out, key=len), scores
+    # every relation that holds the child; then the parts in closest contact
     return min(tied, key=lambda s: (-len(s), sum(contacts[p].gap_m for p in s) / len(s),
                                     scores[s])), scores
 
