@@ -141,7 +141,8 @@ def test_skills_settle_on_a_set_down_bowl_and_not_on_a_hung_mug(bench):
     lesson = bench.lessons[0]
     rests = bench.config.task == "bowl-on-mug"
     assert [s.settle for s in lesson.skills.values()] == [rests, rests]
-    assert lesson.decisions()["iw"] == {"settle": rests, "relations": [["whole", "whole"]]}
+    assert lesson.decisions()["iw"] == {"settle": rests, "relations": [["whole", "whole"]],
+                                        "weights": []}  # one relation: no weights
 
 
 def test_iw_learns_with_models_of_its_own_recipe(bench):

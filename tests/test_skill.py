@@ -38,7 +38,7 @@ from partwarp.skill.placement import (
     relative_pose_error,
     settle,
 )
-from partwarp.skill.selection import select_relations
+from partwarp.skill.selection import describe, select_relations
 from partwarp.tasks import get_task
 
 hang_mug = get_task("mug-on-rack").demonstrate
@@ -222,10 +222,7 @@ MUG = (("cup", "branch"), ("handle", "branch"))  # two child parts about one par
     # mug on rack: the peg lies between the cup's wall and the handle, and both hold it, even
     # with the wall five times as far as the handle
     (MUG, {(0,): 3.99, (1,): 0.97, (0, 1): 1.36}, ((0.0104, IN), (0.0011, OUT)), (0, 1)),
-    # tied with the handle alone: the larger set wins
     (MUG, {(0,): 4.16, (1,): 1.56, (0, 1): 1.58}, ((0.0051, IN), (0.0046, OUT)), (0, 1)),
-    # a set clearly worse than another is not taken for being larger
-    (MUG, {(0,): 4.16, (1,): 1.2, (0, 1): 2.2}, ((0.0051, IN), (0.0046, OUT)), (1,)),
     # held over a mug to pour, the child touches nothing (as a watering can's spout and body,
     # 1.45 times as far): only the closest pair places it, whatever the scores
     ((("spout", "cup"), ("body", "cup")), {(0,): 1.0, (1,): 3.0, (0, 1): 1.1},
@@ -236,9 +233,44 @@ def test_relation_selection_keeps_every_relation_that_holds_the_child(pairs, sco
     contact = {p: Contact(gap, np.asarray(side)) for p, (gap, side) in zip(pairs, contacts,
                                                                            strict=True)}
     named = {tuple(pairs[i] for i in key): v for key, v in scores.items()}
-    relations, tried = select_relations(pairs, named.__getitem__, contact)
+    relations, weights, tried = select_relations(pairs, named.__getitem__, contact)
     assert relations == tuple(pairs[i] for i in chosen)
-    assert tried == ({} if chosen == (0,) else named)  # (0,): the only candidate
+    if chosen == (0,):  # the only candidate: nothing to score
+        assert weights == (1.0,) and tried == {}
+    else:  # each relation scored alone, weighed by the inverse of its squared score
+        assert tried == {(p,): named[(p,)] for p in relations}
+        inverse = np.array([named[(p,)] for p in relations]) ** -2.0
+        np.testing.assert_allclose(weights, inverse / inverse.sum())
+        assert weights[1] > 0.85  # the handle's, four times as precise as the wall's
+
+
+def test_relation_weights_change_with_the_scores_by_degrees():
+    contact = {MUG[0]: Contact(0.0051, np.asarray(IN)), MUG[1]: Contact(0.0046, np.asarray(OUT))}
+    handle = [select_relations(MUG, {(MUG[0],): 2.0, (MUG[1],): h}.__getitem__, contact)[1][1]
+              for h in (1.25, 1.3, 1.35, 1.4, 1.45, 2.0)]
+    # where the score ratio once crossed a tolerance (1.5) and dropped the wall, the weights
+    # just slide
+    assert all(a > b for a, b in zip(handle, handle[1:], strict=False))
+    assert np.max(np.abs(np.diff(handle[:5]))) < 0.03
+    assert handle[-1] == pytest.approx(0.5)
+    assert describe(MUG, (0.25, 0.75)) == "cup-branch 0.25 + handle-branch 0.75"
+    assert describe(MUG[:1], (1.0,)) == describe(MUG[:1]) == "cup-branch"
+
+
+def test_the_final_pose_follows_the_relations_weights():
+    rng = np.random.default_rng(0)
+    points = rng.normal(0.0, 0.02, (30, 3))
+    near, far = make_pose(None, [0.0, 0.0, 0.0]), make_pose(None, [0.01, 0.0, 0.0])
+    # the same points, one relation saying "stay", the other "move 1 cm along x"
+    relations = [(points, points), (points, transform_points(far, points))]
+    surface = {"cup": points}, {"cup": points}  # unused by the Kabsch fit (surface weight 0)
+    for weights, expected in (((1.0, 1.0), 0.005), ((0.9, 0.1), 0.001), ((0.0, 1.0), 0.01)):
+        placed = fit_placement(*surface, relations, [near], rng, weights=weights,
+                               surface_weight=0)
+        assert placed.transform[:3, 3] == pytest.approx([expected, 0.0, 0.0], abs=1e-9)
+    for bad in ((1.0,), (1.0, -0.5), (0.0, 0.0)):
+        with pytest.raises(ValueError, match="one non-negative weight per relation"):
+            fit_placement(*surface, relations, [near], rng, weights=bad, surface_weight=0)
 
 
 def test_transfer_to_own_objects_in_new_poses_reproduces_demo(demo, skills):
@@ -308,13 +340,18 @@ def test_skill_round_trips_and_transfers_the_same(demo, models, skills, tmp_path
     back = Skill.load(skill.save(tmp_path / "skill.npz"), *models)
     assert back.relations == skill.relations and back.skipped == skill.skipped
     assert back.scores == pytest.approx(skill.scores)
+    assert back.weights == pytest.approx(skill.weights) and len(skill.weights) == len(
+        skill.relations)
     a, b = (transfer(s, demo.child, demo.parent, rng=0) for s in (skill, back))
     assert np.allclose(a.placement, b.placement)
     with pytest.raises(SkillFileError, match="skill for mug on rack"):
         Skill.load(tmp_path / "skill.npz", models[1], models[0])
     tilted = dataclasses.replace(skill, mode="any")  # the child comes tilted, the parent stands
     assert Skill.load(tilted.save(tmp_path / "tilted.npz"), *models).parent_mode == "upright"
-    meta, arrays = read_npz(tmp_path / "tilted.npz", "partwarp.skill", 4)
+    meta, arrays = read_npz(tmp_path / "tilted.npz", "partwarp.skill", 5)
+    del meta["weights"]  # a version-4 file: its relations weigh the same
+    write_npz(tmp_path / "v4.npz", {**meta, "version": 4}, arrays)
+    assert Skill.load(tmp_path / "v4.npz", *models).weights == ()
     assert all(ip.gaps is not None for ip in back.interactions.values())
     older = {k: v for k, v in arrays.items() if not k.endswith("/gaps")}
     write_npz(tmp_path / "v3.npz", {**meta, "version": 3}, older)  # before the gaps
@@ -371,3 +408,5 @@ def test_bad_demonstrations_give_clear_errors(demo, models):
                         make_pose(None, [2.0, 0.0, 0.0]) @ demo.transform)
     with pytest.raises(ValueError, match="never come within"):
         learn_skill(far, *models, method="iw")
+    with pytest.raises(ValueError, match="demo_fits must be at least 1, got 0"):
+        learn_skill(demo, *models, demo_fits=0)

@@ -67,7 +67,8 @@ class Lesson:
 
     def decisions(self) -> dict[str, dict[str, Any]]:
         """Method -> what its skill decided from the demonstration (JSON-friendly)."""
-        return {m: {"settle": s.settle, "relations": [list(p) for p in s.relations]}
+        return {m: {"settle": s.settle, "relations": [list(p) for p in s.relations],
+                    "weights": [round(w, 3) for w in s.weights]}
                 for m, s in self.skills.items()}
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from partwarp.bench.config import ORACLE, UNAVAILABLE, TrialResult
+from partwarp.skill.selection import describe
 
 
 @dataclass(frozen=True)
@@ -117,7 +118,7 @@ def demo_table(results: Sequence[TrialResult], rows: Sequence[str],
     """A Markdown table with a line per demonstration: each row's success rate on its trials
     and, given ``decisions`` (demonstration -> method -> what its skill decided, as
     :meth:`partwarp.bench.lessons.Lesson.decisions`), whether each skill settles and its
-    relations."""
+    relations (with their weights)."""
     methods = [r for r in rows if r != ORACLE]
     head = ["demonstration", "trials", *rows]
     if decisions:
@@ -135,7 +136,7 @@ def demo_table(results: Sequence[TrialResult], rows: Sequence[str],
                 said = decisions.get(d, {}).get(m)
                 cells.append("-" if said is None else
                              f"{'yes' if said['settle'] else 'no'}, "
-                             + " + ".join(f"{c}-{p}" for c, p in said["relations"]))
+                             + describe(said["relations"], said.get("weights") or ()))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -143,6 +143,7 @@ def load_model(folder: Path, category: str):
 
 def _learn(args: argparse.Namespace) -> int:
     from partwarp.skill import learn_skill
+    from partwarp.skill.selection import describe
 
     check_output(args.out, args.force)
     demo = _load_demo(args)
@@ -153,7 +154,7 @@ def _learn(args: argparse.Namespace) -> int:
     skill = learn_skill(demo, child, parent, method=args.method, rng=args.seed)
     skill = _with_info(skill, {"models": str(args.models.resolve()), "demo": str(args.demo)})
     skill.save(args.out)
-    relations = ", ".join(f"{c}-{p}" for c, p in skill.relations)
+    relations = describe(skill.relations, skill.weights)
     print(f"wrote {args.out}: {skill.method.name} skill for {demo.child_category} on "
           f"{demo.parent_category}, relations: {relations}")
     return 0

@@ -1,11 +1,11 @@
 """What one demonstration taught: the :class:`Skill`, and its file.
 
-Skill file (``partwarp.skill``, version 4): one ``.npz`` without pickled objects, holding
+Skill file (``partwarp.skill``, version 5): one ``.npz`` without pickled objects, holding
 ``pair/<child>/<parent>/{parent_indices,anchors,offsets,gaps}`` per pair with contact (``gaps``
 from version 4) and ``meta``,
-a JSON string (method, categories, mode, parent mode, delta, k, relations, skipped pairs,
-relation-set scores, approach, settle, model sizes, info). The category models are not
-stored; give them to :meth:`Skill.load`.
+a JSON string (method, categories, mode, parent mode, delta, k, relations, their weights (from
+version 5), skipped pairs, relation scores, approach, settle, model sizes, info). The category
+models are not stored; give them to :meth:`Skill.load`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ from partwarp.skill.method import Method, get_method, unit_models
 from partwarp.skill.selection import Pair, RelationSet
 
 FORMAT_NAME = "partwarp.skill"
-FORMAT_VERSION = 4  # 2: the settle flag; 3: the parent's own pose mode; 4: the gaps
+FORMAT_VERSION = 5  # 2: the settle flag; 3: the parent's own pose mode; 4: the gaps;
+# 5: the relations' weights
 _PAIR_ARRAYS = ("parent_indices", "anchors", "offsets")
 
 
@@ -44,7 +45,9 @@ class Skill:
 
     ``interactions``: (child unit, parent unit) -> points, for pairs with contact;
     ``skipped``: pairs without contact (recorded, never used); ``relations``: the chosen pairs;
-    ``scores``: relation set -> self-transfer pose error (m + rad) of every set tried;
+    ``scores``: relation set -> self-transfer placement error (m) of every set tried;
+    ``weights``: each relation's weight in the final pose (aligned with ``relations``,
+    :mod:`partwarp.skill.selection`), or empty: the same for each (files before version 5);
     ``approach`` (3,): A's approach direction in the frame of the first relation's parent unit;
     ``settle``: the demonstration ends with A resting on what lies ahead of it, so transfers end
     with the guarded approach (:func:`partwarp.skill.placement.settle`);
@@ -67,6 +70,11 @@ class Skill:
     delta: float = DELTA_M
     k: int = K_ANCHORS
     info: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    weights: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.weights and len(self.weights) != len(self.relations):
+            raise ValueError(f"{len(self.weights)} weights for {len(self.relations)} relations")
 
     def save(self, path: str | Path) -> Path:
         """Write the ``.npz`` skill file (format in the module docstring)."""
@@ -79,6 +87,7 @@ class Skill:
                 "parent_category": self.parent_model.category, "mode": self.mode,
                 "parent_mode": self.parent_mode,
                 "delta": self.delta, "k": self.k, "relations": [list(p) for p in self.relations],
+                "weights": list(self.weights),
                 "skipped": [list(p) for p in self.skipped],
                 "scores": [[[list(p) for p in s], v] for s, v in self.scores.items()],
                 "approach": self.approach.tolist(), "settle": self.settle,
@@ -115,7 +124,7 @@ class Skill:
                    np.asarray(meta["approach"]), meta["settle"], meta["mode"],
                    # before version 3 the parent was fitted as the child
                    meta.get("parent_mode", meta["mode"]), meta["delta"], meta["k"],
-                   meta.get("info", {}))
+                   meta.get("info", {}), tuple(meta.get("weights", ())))
 
 
 def _pairs(items: Sequence[Sequence[str]]) -> tuple[Pair, ...]:

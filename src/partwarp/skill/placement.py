@@ -5,10 +5,11 @@ the fitted parent part (:mod:`partwarp.skill.interaction`), and moves the recons
 child part by its own relative pose (the Kabsch alignment of those points). One rigid
 transform (no scale) of the child is fitted to both at once by trimmed ICP:
 
-- every relation's virtual points onto its parent points, each relation weighing the same
-  (together ``1``);
+- every relation's virtual points onto its parent points, each relation with its weight
+  (:mod:`partwarp.skill.selection`; together ``1``);
 - the child's observed start cloud onto the moved reconstructions, as in the paper
-  (correspondences respect part identity; together ``SURFACE_WEIGHT``);
+  (correspondences respect part identity; together ``SURFACE_WEIGHT``, each part's share that
+  of its relations);
 - with a :class:`Clearance`, the parent's interaction points that come closer to the child's
   reconstruction than they were in the demonstration, each pulling the nearest child point
   back out to its gap (together ``CLEARANCE_WEIGHT``): the virtual points carry where a peg
@@ -139,6 +140,8 @@ def relative_pose_error(T_a: np.ndarray, T_b: np.ndarray,
 def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.ndarray],
                   relations: Sequence[tuple[np.ndarray, np.ndarray]],
                   starts: Sequence[np.ndarray], rng: np.random.Generator, *,
+                  weights: Sequence[float] | None = None,
+                  part_shares: Mapping[str, float] | None = None,
                   surface_weight: float = SURFACE_WEIGHT,
                   clearance: Clearance | None = None) -> Placement:
     """Fit one rigid transform of the child (module docstring).
@@ -147,7 +150,9 @@ def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.n
     reconstruction moved by the chosen relations (only parts present in both are used);
     ``relations``: per relation its child-side points (k, 3; the child at its start) and
     parent-side points (k, 3); ``starts``: (4, 4) initial guesses (the relations' own poses),
-    the one ending with the lowest residual wins; ``surface_weight``: the surfaces' share
+    the one ending with the lowest residual wins; ``weights``: the relations' (default: the
+    same for each), normalised to sum 1; ``part_shares``: each observed part's share of the
+    surfaces' weight (default: in proportion to its points); ``surface_weight``: the surfaces' share
     (0: the Kabsch alignment of the relations' points alone, interaction warping's final pose);
     ``clearance``: keep the parent's points as clear of the child as in the demonstration (a
     term of the ICP with the surfaces; the Kabsch fit of ``surface_weight`` 0 has none).
@@ -155,18 +160,26 @@ def fit_placement(observed: Mapping[str, np.ndarray], targets: Mapping[str, np.n
     names = [n for n in targets if n in observed]
     if not names or not relations:
         raise ValueError("no observed child part is in a chosen relation")
+    shares = np.ones(len(relations)) if weights is None else np.asarray(weights, dtype=float)
+    if shares.shape != (len(relations),) or np.any(shares < 0) or shares.sum() <= 0:
+        raise ValueError(f"need one non-negative weight per relation ({len(relations)}), "
+                         f"not all 0; got {weights}")
+    shares = shares / shares.sum()
     pinned = (np.concatenate([child for child, _ in relations]),
               np.concatenate([parent for _, parent in relations]),
-              np.concatenate([np.full(len(c), 1.0 / (len(c) * len(relations)))
-                              for c, _ in relations]))
+              np.concatenate([np.full(len(c), w / len(c))
+                              for (c, _), w in zip(relations, shares, strict=True)]))
     if surface_weight == 0:
         T = kabsch(*pinned)
         residual = _residual(T, pinned)
     else:
         clouds = [_subsample(np.asarray(observed[n]), ICP_POINTS, rng) for n in names]
-        surfaces = [(cloud, cKDTree(targets[n]), np.asarray(targets[n]))
-                    for cloud, n in zip(clouds, names, strict=True)]
-        T, residual = min((_icp(surfaces, pinned, T, surface_weight, clearance)
+        per_part = (np.array([len(c) for c in clouds], dtype=float) if part_shares is None
+                    else np.array([part_shares[n] for n in names], dtype=float))
+        per_part = surface_weight * per_part / per_part.sum()
+        surfaces = [(cloud, cKDTree(targets[n]), np.asarray(targets[n]), share / len(cloud))
+                    for cloud, n, share in zip(clouds, names, per_part, strict=True)]
+        T, residual = min((_icp(surfaces, pinned, T, clearance)
                            for T in starts), key=lambda fit: fit[1])
     return Placement(T, residual, float(np.exp(-residual / CONFIDENCE_SCALE_M)))
 
@@ -177,27 +190,26 @@ def _residual(T: np.ndarray, pinned: tuple[np.ndarray, np.ndarray, np.ndarray]) 
     return float(weight @ np.linalg.norm(transform_points(T, source) - target, axis=1))
 
 
-def _icp(surfaces: list[tuple[np.ndarray, cKDTree, np.ndarray]],
+def _icp(surfaces: list[tuple[np.ndarray, cKDTree, np.ndarray, float]],
          pinned: tuple[np.ndarray, np.ndarray, np.ndarray], T: np.ndarray,
-         surface_weight: float, clearance: Clearance | None) -> tuple[np.ndarray, float]:
-    """Weighted trimmed ICP of ``surfaces`` (cloud, target tree, target points; together
-    ``surface_weight``) with the fixed correspondences ``pinned`` (source, target, weights
-    summing to 1) and those of ``clearance``; the pose and the relations' weighted mean
-    residual."""
+         clearance: Clearance | None) -> tuple[np.ndarray, float]:
+    """Weighted trimmed ICP of ``surfaces`` (cloud, target tree, target points, weight per
+    point) with the fixed correspondences ``pinned`` (source, target, weights summing to 1)
+    and those of ``clearance``; the pose and the relations' weighted mean residual."""
     source, target, weight = pinned
-    n_surface = sum(len(cloud) for cloud, _, _ in surfaces)
+    point_weights = np.concatenate([np.full(len(cloud), w) for cloud, _, _, w in surfaces])
     residual = np.inf
     for _ in range(ICP_ITERATIONS):
         sources, matches, dists = [], [], []
-        for cloud, tree, points in surfaces:
+        for cloud, tree, points, _ in surfaces:
             d, idx = tree.query(transform_points(T, cloud), k=1)
             sources.append(cloud)
             matches.append(points[idx])
             dists.append(d)
         d = np.concatenate(dists)
         keep = d <= np.quantile(d, 1.0 - ICP_TRIM)
-        surface = np.full(int(keep.sum()), surface_weight / max(n_surface, 1))
-        sets = [(np.concatenate(sources)[keep], np.concatenate(matches)[keep], surface),
+        sets = [(np.concatenate(sources)[keep], np.concatenate(matches)[keep],
+                 point_weights[keep]),
                 (source, target, weight)]
         if clearance is not None:
             sets.append(clearance.matches(T))

@@ -50,12 +50,14 @@ def retarget(skill: Skill, model: CategoryModel, part_map: PartMap) -> Skill:
     carriers = {c: _Carrier(sources[c], targets[units[c]]) for c in carried}
     interactions = {(units[c], p): carriers[c].moved(ip, units[c], skill.k)
                     for (c, p), ip in skill.interactions.items() if c in units}
-    relations = tuple((units[c], p) for c, p in skill.relations if c in units)
+    kept = [i for i, (c, _) in enumerate(skill.relations) if c in units]
+    relations = tuple((units[c], p) for c, p in (skill.relations[i] for i in kept))
     if not relations:
         raise ValueError(f"no relation of the skill ({skill.relations}) involves a part the "
                          f"part map carries over ({', '.join(part_map.pairs)})")
     return dataclasses.replace(
         skill, child_model=model, interactions=interactions, relations=relations,
+        weights=tuple(skill.weights[i] for i in kept) if skill.weights else (),
         skipped=tuple((units[c], p) for c, p in skill.skipped if c in units), scores={},
         info={**skill.info, "retargeted_from": skill.child_model.category,
               "part_map": ",".join(f"{a}={b}" for a, b in part_map.pairs.items())})

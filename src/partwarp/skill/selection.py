@@ -1,9 +1,7 @@
 """Salient relations: which (child part, parent part) pairs a skill should satisfy (PSW III-C).
 
-A relation set is scored by a caller-given function (in :mod:`partwarp.skill.learn`: the pose
-error of transferring the demonstration onto itself in new poses). Up to ``MAX_EXHAUSTIVE``
-pairs every non-empty subset is scored (2^n - 1 sets); beyond that a greedy forward search adds
-the pair that helps most until no pair helps (at most n^2 / 2 sets).
+A relation is scored by a caller-given function (in :mod:`partwarp.skill.learn`: the placement
+error of transferring the demonstration onto itself in new poses by that relation alone).
 
 The candidates are the pairs whose parts touched in the demonstration (the caller's
 ``contacts``: per pair, how close the reconstructed parts came and on which side of the parent
@@ -21,7 +19,7 @@ self-transfers of the demonstration's own objects cannot tell it from the real o
 new mugs it moves the bowl off the rim's centre (median 9-14 mm, against 1.4-1.9 mm by the cup
 alone; 15 trials on each of 4 demonstrations, 3 for the cup alone). A peg through a mug's
 handle, on the other hand, lies between the handle and the cup's wall, often further from the
-wall: both are candidates, and the scores choose between them. This departs from the paper,
+wall: both are candidates, and their scores weigh them. This departs from the paper,
 which scores every pair within the interaction distance.
 
 A child that touched nothing (its closest pair more than ``HOVER_M`` apart: a vessel held over
@@ -32,28 +30,28 @@ came 25.7-31.2 mm from the mug's cup, its body 41.3-44.2 mm, a ratio (1.4-1.6) t
 demonstrations, seed 1001), it held the spout's tip 38-63 mm off the cup's centre on 5 new cans
 (no pour reached the cup); the spout's relation alone, 2-24 mm (3 of 5 poured into it).
 
-Among the candidates, the sets scoring within ``SCORE_TOLERANCE`` of the best count as tied and
-the largest of them wins (then the one whose pairs lie closest, then the lowest score): a set
-is given up only for one that transfers the demonstration onto itself clearly better. Measured
-with the paper's surface-only final fit, where small score differences came from the fits of
-the demonstration's own objects: on mug on rack, both relations scored up to 1.4 times the
-handle's alone, and still hung `wide` mugs better (40 against 36 of 45 trials on 3 such
-demonstrations). With the final fit of :mod:`partwarp.skill.placement`, the handle's relation
-alone self-transfers 3-7 times better than both on most mug demonstrations and is kept there;
-keeping both regardless did worse (84 against 94 of 100 `wide` trials, seed 1000).
+Every candidate is kept, weighted by how well it transfers the demonstration onto its own
+objects alone: weights proportional to ``1 / score**2`` (the inverse of the relation's own
+squared self-transfer error, as estimates of one pose are weighed by their variances), summing
+to 1. This departs from the paper, which keeps the lowest-scoring set. Keeping or dropping a
+relation by comparing scores was a coin flip: a hung mug's relation sets scored within 1.5
+times of each other on most demonstrations in any pose, the scores moving with the fits of the
+demonstration's own objects (10 seed-1000 demonstrations relearnt from 4 draws each: 4 of 10
+upright and 3 of 10 in any pose chose differently between draws; with every set scored over 3
+fits of the demonstration, still 3 of 8 and 3 of 7). Weights move with the scores by degrees:
+the handle's relation, 2-4 times as precise as the cup's upright, weighs 0.78-0.94 there; in
+any pose, where the two score alike, 0.51-0.94.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from itertools import combinations
 
 from partwarp.skill.interaction import Contact
 
 Pair = tuple[str, str]
 RelationSet = tuple[Pair, ...]
-MAX_EXHAUSTIVE = 6
-SCORE_TOLERANCE = 0.5  # relative: sets scoring within 1.5 times the best count as tied
+SCORE_FLOOR_M = 1e-4  # scores below this (0.1 mm) count as this: no relation weighs all
 CONTACT_RATIO = 1.5  # pairs no further apart than this times the closest pair's gap (plus
 # the slack) touched. Seen by the cameras (30 demonstrations, seeds 0, 1000, 1001), a bowl's
 # mug handle came 1.9-56 times as far as the rim; a hung mug's cup wall up to 5 times as far as
@@ -66,47 +64,27 @@ OPPOSITE_COS = -0.75  # sides at least this opposed (cosine) hold the parent par
 # to 0.95 (same 30 demonstrations)
 
 
-def exhaustive_search(pairs: Sequence[Pair], score: Callable[[RelationSet], float]
-                      ) -> dict[RelationSet, float]:
-    """Score of every non-empty subset of ``pairs``."""
-    return {s: score(s) for r in range(1, len(pairs) + 1) for s in combinations(pairs, r)}
-
-
-def greedy_search(pairs: Sequence[Pair], score: Callable[[RelationSet], float]
-                  ) -> dict[RelationSet, float]:
-    """Scores of the sets visited by greedy forward selection."""
-    scores: dict[RelationSet, float] = {}
-    chosen: RelationSet = ()
-    best = float("inf")
-    while len(chosen) < len(pairs):
-        candidates = [tuple(p for p in pairs if p in chosen or p == q)
-                      for q in pairs if q not in chosen]
-        for s in candidates:
-            scores[s] = score(s)
-        step = min(candidates, key=scores.__getitem__)
-        if scores[step] >= best:
-            break
-        chosen, best = step, scores[step]
-    return scores
-
-
 def select_relations(pairs: Sequence[Pair], score: Callable[[RelationSet], float],
-                     contacts: Mapping[Pair, Contact], max_exhaustive: int = MAX_EXHAUSTIVE
-                     ) -> tuple[RelationSet, dict[RelationSet, float]]:
-    """The chosen relation set (module docstring) and the scores of every set tried (none when
-    one candidate is left)."""
+                     contacts: Mapping[Pair, Contact]
+                     ) -> tuple[RelationSet, tuple[float, ...], dict[RelationSet, float]]:
+    """The relations (the pairs that touched), their weights and the score of each relation
+    alone (none when one relation is left), as in the module docstring."""
     if not pairs:
         raise ValueError("no part pairs to select from")
-    pairs = touching_pairs(pairs, contacts)
-    if len(pairs) == 1:
-        return (pairs[0],), {}
-    search = exhaustive_search if len(pairs) <= max_exhaustive else greedy_search
-    scores = search(pairs, score)
-    best = min(scores.values())
-    tied = [s for s, v in scores.items() if v <= best * (1.0 + SCORE_TOLERANCE)]
-    # every relation that holds the child; then the parts in closest contact
-    return min(tied, key=lambda s: (-len(s), sum(contacts[p].gap_m for p in s) / len(s),
-                                    scores[s])), scores
+    relations = tuple(touching_pairs(pairs, contacts))
+    if len(relations) == 1:
+        return relations, (1.0,), {}
+    scores: dict[RelationSet, float] = {(p,): score((p,)) for p in relations}
+    inverse = [max(scores[(p,)], SCORE_FLOOR_M) ** -2 for p in relations]
+    return relations, tuple(w / sum(inverse) for w in inverse), scores
+
+
+def describe(relations: Sequence[Sequence[str]], weights: Sequence[float] = ()) -> str:
+    """``cup-branch 0.08 + handle-branch 0.92``: relations with their weights where there are
+    several (the names alone without weights, as in skills before them)."""
+    shown = weights if len(weights) > 1 else [None] * len(relations)
+    return " + ".join(f"{c}-{p}" + ("" if w is None else f" {w:.2f}")
+                      for (c, p), w in zip(relations, shown, strict=True))
 
 
 def touching_pairs(pairs: Sequence[Pair], contacts: Mapping[Pair, Contact]) -> list[Pair]:

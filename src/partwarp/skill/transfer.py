@@ -4,7 +4,7 @@ pose, fit the final pose (and settle it, for resting placements)."""
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,12 +89,14 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
                               Mapping[str, ShapeModel]],
            relations: RelationSet, child_fit: ObjectFit, parent_fit: ObjectFit,
            observed: Mapping[str, np.ndarray], rng: np.random.Generator, *,
-           surface_weight: float, clearance_weight: float = 0.0
-           ) -> tuple[Placement, dict[Pair, np.ndarray]]:
+           surface_weight: float, clearance_weight: float = 0.0,
+           weights: Sequence[float] | None = None) -> tuple[Placement, dict[Pair, np.ndarray]]:
     """The final pose fitted to ``relations`` (:func:`fit_placement`, the surfaces weighing
     ``surface_weight``, the parent points kept clear of the child with ``clearance_weight``
     where their gaps are known), and each relation's own pose (the Kabsch alignment of its
-    points alone)."""
+    points alone). ``weights``: the relations' (aligned with ``relations``; each child part's
+    surface then weighs as its relations), or None: the same for each, the surfaces by their
+    points (skill files before version 5)."""
     interactions, child_units = skill_parts[0], skill_parts[1]
     pairs = _point_pairs(*skill_parts, relations, child_fit, parent_fit)
     if not pairs:
@@ -111,9 +113,14 @@ def place_relations(skill_parts: tuple[Mapping[Pair, InteractionPoints], Mapping
                           np.concatenate([pairs[r][1] for r in gapped]),
                           np.concatenate([interactions[r].gaps for r in gapped]),
                           clearance_weight) if clearance_weight > 0 and gapped else None
+    weight = dict(zip(relations, weights, strict=True)) if weights is not None else None
+    shares = None if weight is None else {
+        c: sum(weight[r] for r in pairs if r[0] == c) for c in targets}
     placement = fit_placement(observed, {c: np.concatenate(t) for c, t in targets.items()},
                               list(pairs.values()), list(poses.values()), rng,
-                              surface_weight=surface_weight, clearance=clearance)
+                              weights=None if weight is None else [weight[r] for r in pairs],
+                              part_shares=shares, surface_weight=surface_weight,
+                              clearance=clearance)
     return placement, poses
 
 
@@ -139,7 +146,8 @@ def transfer(skill: Skill, child: Observation | Mapping[str, np.ndarray],
                                        skill.relations, child_fit, parent_fit,
                                        unit_clouds(child.clouds, method), rng,
                                        surface_weight=method.surface_weight,
-                                       clearance_weight=method.clearance_weight)
+                                       clearance_weight=method.clearance_weight,
+                                       weights=skill.weights or None)
     anchor = next((p for _, p in poses), skill.relations[0][1])
     approach = parent_fit.fits[anchor].pose[:3, :3] @ skill.approach
     child_points = {n: f.points(child_units[n]) for n, f in child_fit.fits.items()}

@@ -3,7 +3,7 @@ and where the simulator's check left the child (:mod:`partwarp.viz.figure` draws
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -13,6 +13,7 @@ from partwarp.category import WHOLE
 from partwarp.geometry import transform_points
 from partwarp.observation import Observation
 from partwarp.skill.method import unit_models
+from partwarp.skill.selection import describe
 from partwarp.viz.figure import MAX_POINTS, Layer, Panel, bounds, subsample
 
 LABELS = {"psw": "PSW", "iw": "IW", ORACLE: "expert (oracle)"}
@@ -45,10 +46,6 @@ def _unit(clouds: Mapping[str, np.ndarray], unit: str) -> np.ndarray:
     return np.concatenate(list(clouds.values())) if unit == WHOLE else clouds[unit]
 
 
-def _relation_names(relations: Sequence[tuple[str, str]]) -> str:
-    return ", ".join(f"{c}-{p}" for c, p in relations) or "none"
-
-
 def demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[Panel]:
     """The demonstration: start scene, then the final pose with each method's chosen relations
     (the parent points within the skill's contact distance of the child part, and back)."""
@@ -63,7 +60,7 @@ def demo_panels(bench: Bench, colors: Mapping[str, str]) -> list[Panel]:
     child_final = {n: transform_points(demo.transform, c) for n, c in demo.child.items()}
     for method, skill in lesson.skills.items():
         panel = Panel(f"expert's placement, {LABELS.get(method, method)} relations: "
-                       f"{_relation_names(skill.relations)}")
+                       f"{describe(skill.relations, skill.weights) or 'none'}")
         panel.add_object(parent, colors, "parent", 0.5)
         panel.add_object(final_child, colors, "child at final pose", 0.5)
         for c, p in skill.relations:
@@ -172,7 +169,7 @@ def _fit_panel(bench: Bench, trial: TrialDetails, method: str,
         return panel
     skill = bench.lessons[row.result.demo].skills[method]
     unit = "whole object" if skill.method.variant == WHOLE else "parts"
-    panel = Panel(f"{label} fit ({unit}), relations: {_relation_names(moved.relations)}")
+    panel = Panel(f"{label} fit ({unit}), relations: {describe(moved.relations) or 'none'}")
     panel.add_clouds(_seen(trial), None, "observed", 1.2, 0.5, MAX_POINTS // 3)
     panel.add_clouds(moved.child_fit.part_points(skill.child_model), colors,
                      f"{label} reconstruction (child)", 2.0, k=MAX_POINTS // 2)
