@@ -27,7 +27,7 @@ from partwarp.skill import (
     load_rndf,
     transfer,
 )
-from partwarp.skill.interaction import Contact
+from partwarp.skill.interaction import Contact, parent_surface_points, surface_points
 from partwarp.skill.placement import (
     RESTING_M,
     SETTLE_STANDOFF_M,
@@ -40,6 +40,7 @@ from partwarp.skill.placement import (
 )
 from partwarp.skill.selection import describe, select_relations
 from partwarp.tasks import get_task
+from partwarp.warp import ShapeModel
 
 hang_mug = get_task("mug-on-rack").demonstrate
 bowl_on_mug = get_task("bowl-on-mug").demonstrate
@@ -255,6 +256,40 @@ def test_relation_weights_change_with_the_scores_by_degrees():
     assert handle[-1] == pytest.approx(0.5)
     assert describe(MUG, (0.25, 0.75)) == "cup-branch 0.25 + handle-branch 0.75"
     assert describe(MUG[:1], (1.0,)) == describe(MUG[:1]) == "cup-branch"
+
+
+def _peg_model() -> ShapeModel:
+    """A 10 cm peg, 6 mm thick, 30 degrees steep, with two warps: one slides its points 60
+    degrees round its axis (as CPD may match a cylinder's points), one makes it 2 cm longer."""
+    rng = np.random.default_rng(0)
+    along, turn = rng.uniform(0.0, 0.1, 600), rng.uniform(-np.pi, np.pi, 600)
+    c, s = np.cos(-np.pi / 3), np.sin(-np.pi / 3)
+    tilt = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # its axis 30 degrees up
+
+    def peg(length: float, shift: float) -> np.ndarray:
+        local = np.column_stack([0.006 * np.cos(turn + shift), 0.006 * np.sin(turn + shift),
+                                 along * length / 0.1])
+        return local @ tilt.T + [0.0, 0.0, 0.2]
+
+    points = peg(0.1, 0.0)
+    warps = np.stack([peg(0.1, np.pi / 3) - points, peg(0.12, 0.0) - points])
+    return ShapeModel(points, np.zeros_like(points), np.zeros((0, 3)), np.zeros((0, 3), int),
+                      np.zeros_like(points), warps, np.ones(2), np.zeros((2, 2)))
+
+
+def test_a_pegs_points_keep_their_turn_about_its_axis():
+    model = _peg_model()
+    mean = surface_points(model, None)
+    slid, longer = (np.array(v, dtype=float) for v in ([1.0, 0.0], [0.0, 1.0]))
+    # the slide, unseen by any cloud (the same cylinder), no longer moves the points round
+    assert np.abs(surface_points(model, slid) - mean).max() > 0.005
+    assert np.abs(parent_surface_points(model, slid) - mean).max() < 2e-4
+    # a warp along the axis is kept
+    np.testing.assert_allclose(parent_surface_points(model, longer), surface_points(model, longer),
+                               atol=2e-4)
+    # a part that is not slender keeps its warped points
+    blob = dataclasses.replace(model, points=np.random.default_rng(1).normal(0.0, 0.02, (600, 3)))
+    np.testing.assert_array_equal(parent_surface_points(blob, slid), surface_points(blob, slid))
 
 
 def test_the_final_pose_follows_the_relations_weights():

@@ -13,6 +13,11 @@ With A at its demonstrated final pose, the parent part's reconstructed points cl
 On new objects the two sides give two point sets whose rigid alignment (Kabsch) is the child's
 relative pose for this pair.
 
+A slender parent part (a rack's peg) gives its points' turn about its own axis from its mean
+shape (:func:`parent_surface_points`): a peg's warps match points round the cylinder
+arbitrarily, which the clouds cannot see, and its latent moved the interaction points round
+the peg, the hung mug with them.
+
 Both sides ignore a fit's stretch (``FitOptions.stretch_std``): the points keep their distance
 from the stretched part's free end. A watering can's spout is about twice a teapot's; stretched,
 the points found near a teapot spout's middle would move with it and hold the cup there, 5-8 cm
@@ -27,8 +32,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from partwarp.geometry import farthest_point_sampling
+from partwarp.geometry import farthest_point_sampling, outward_axis
 from partwarp.warp import Fit, ShapeModel
+from partwarp.warp.fit import slender
 
 DELTA_M = 0.03  # interaction warping's contact distance
 MAX_POINTS = 100
@@ -75,7 +81,7 @@ class InteractionPoints:
 
     def parent_points(self, model: ShapeModel, fit: Fit) -> np.ndarray:
         """(m, 3) world positions of the points on the fitted parent part."""
-        return fit.to_world(surface_points(model, fit.latent)[self.parent_indices],
+        return fit.to_world(parent_surface_points(model, fit.latent)[self.parent_indices],
                             stretch=False)
 
 
@@ -85,12 +91,46 @@ def surface_points(model: ShapeModel, latent: np.ndarray | None) -> np.ndarray:
     return model.generate_points(latent)[: model.n_points]
 
 
+def parent_surface_points(model: ShapeModel, latent: np.ndarray | None) -> np.ndarray:
+    """:func:`surface_points` of a parent part; for a slender one (a peg) each point keeps its
+    warped distance along and from the part's main axis and its mean shape's turn about it.
+
+    Why: CPD matched a cylinder's points round its axis as it pleased, so the peg model's warps
+    slide them round the peg, unseen by any cloud. Seed 0, `wide` mugs on racks: the handle's
+    peg points turned 18-46 degrees between the demonstration's fit and the new peg's in the
+    failing trials examined (the hung mug with them, its cup into the trunk), 3-8 degrees in
+    most of those that succeeded.
+    """
+    warped = surface_points(model, latent)
+    if latent is None or not slender(model):
+        return warped
+    mean = surface_points(model, None)
+    frames = [_axis_frame(points) for points in (mean, warped)]
+    (c_m, a_m, e1_m, e2_m), (c_w, a_w, e1_w, e2_w) = frames
+    turn = np.arctan2((mean - c_m) @ e2_m, (mean - c_m) @ e1_m)
+    local = warped - c_w
+    along = local @ a_w
+    radius = np.linalg.norm(local - np.outer(along, a_w), axis=1)
+    return c_w + np.outer(along, a_w) + radius[:, None] * (
+        np.outer(np.cos(turn), e1_w) + np.outer(np.sin(turn), e2_w))
+
+
+def _axis_frame(points: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Centroid, main axis (outward) and two directions square to it, the first towards the
+    model frame's up (+z; +x for an axis along z)."""
+    axis = outward_axis(points)
+    ref = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = ref - (ref @ axis) * axis
+    e1 /= np.linalg.norm(e1)
+    return points.mean(axis=0), axis, e1, np.cross(axis, e1)
+
+
 def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit, parent: str,
                             parent_model: ShapeModel, parent_fit: Fit, rng: np.random.Generator,
                             *, delta: float = DELTA_M, max_points: int = MAX_POINTS,
                             k: int = K_ANCHORS) -> InteractionPoints | None:
     """Interaction points of a pair, ``child_fit`` posed at A's final pose; None without contact."""
-    parent_world = parent_fit.to_world(surface_points(parent_model, parent_fit.latent),
+    parent_world = parent_fit.to_world(parent_surface_points(parent_model, parent_fit.latent),
                                         stretch=False)
     child_local = surface_points(child_model, child_fit.latent)
     child_world = child_fit.to_world(child_local, stretch=False)
