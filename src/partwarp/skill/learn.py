@@ -34,10 +34,10 @@ from partwarp.skill.selection import Pair, RelationSet, select_relations
 from partwarp.skill.transfer import fit_units, place_relations
 from partwarp.warp import FitOptions, ShapeModel
 
-SELF_TRIALS = 2  # re-posed copies of each demonstration that score a relation set
-DEMO_FITS = 3  # fits of the demonstration itself (draws) whose points every set is scored with
+SELF_TRIALS = 2  # re-posed copies of each demonstration that score the relations
+DEMO_FITS = 3  # fits of the demonstration itself (draws) whose points every relation is scored with
 REPOSE_SHIFT_M = 0.1  # the re-posed copies move by up to this much along x and y
-SCORE_STRIDE = 4  # every 4th seen child point measures a set's placement error (for speed)
+SCORE_STRIDE = 4  # every 4th seen child point measures a placement error (for speed)
 
 
 @dataclass(frozen=True)
