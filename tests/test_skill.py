@@ -384,6 +384,10 @@ def test_skill_round_trips_and_transfers_the_same(demo, models, skills, tmp_path
     tilted = dataclasses.replace(skill, mode="any")  # the child comes tilted, the parent stands
     assert Skill.load(tilted.save(tmp_path / "tilted.npz"), *models).parent_mode == "upright"
     meta, arrays = read_npz(tmp_path / "tilted.npz", "partwarp.skill", 5)
+    write_npz(tmp_path / "bad.npz", {**meta, "weights": [1.0] * (len(skill.relations) + 1)},
+              arrays)
+    with pytest.raises(SkillFileError, match=r"bad\.npz: \d relation weights for \d relations"):
+        Skill.load(tmp_path / "bad.npz", *models)
     del meta["weights"]  # a version-4 file: its relations weigh the same
     write_npz(tmp_path / "v4.npz", {**meta, "version": 4}, arrays)
     assert Skill.load(tmp_path / "v4.npz", *models).weights == ()

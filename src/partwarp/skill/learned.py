@@ -111,6 +111,9 @@ class Skill:
         if meta["model_points"] != _model_points(child_model, parent_model, method):
             raise SkillFileError(f"{path}: learned with other category models (point counts "
                                  "differ); load the models it was learned with")
+        if len(meta.get("weights", ())) not in (0, len(meta["relations"])):
+            raise SkillFileError(f"{path}: {len(meta['weights'])} relation weights for "
+                                 f"{len(meta['relations'])} relations; the file is damaged")
         interactions = {}
         for key in arrays:
             _, c, p, field = key.split("/")
