@@ -74,7 +74,8 @@ class Skill:
 
     def __post_init__(self) -> None:
         if self.weights and len(self.weights) != len(self.relations):
-            raise ValueError(f"{len(self.weights)} weights for {len(self.relations)} relations")
+            raise ValueError(f"{len(self.weights)} relation weights for {len(self.relations)} "
+                             "relations")
 
     def save(self, path: str | Path) -> Path:
         """Write the ``.npz`` skill file (format in the module docstring)."""
@@ -111,9 +112,6 @@ class Skill:
         if meta["model_points"] != _model_points(child_model, parent_model, method):
             raise SkillFileError(f"{path}: learned with other category models (point counts "
                                  "differ); load the models it was learned with")
-        if len(meta.get("weights", ())) not in (0, len(meta["relations"])):
-            raise SkillFileError(f"{path}: {len(meta['weights'])} relation weights for "
-                                 f"{len(meta['relations'])} relations; the file is damaged")
         interactions = {}
         for key in arrays:
             _, c, p, field = key.split("/")
@@ -122,12 +120,15 @@ class Skill:
                                                     for f in _PAIR_ARRAYS)
                 interactions[(c, p)] = InteractionPoints(c, p, parent_indices, anchors, offsets,
                                                          gaps=arrays.get(f"pair/{c}/{p}/gaps"))
-        return cls(method, child_model, parent_model, interactions, _pairs(meta["relations"]),
-                   _pairs(meta["skipped"]), {_pairs(s): v for s, v in meta["scores"]},
-                   np.asarray(meta["approach"]), meta["settle"], meta["mode"],
-                   # before version 3 the parent was fitted as the child
-                   meta.get("parent_mode", meta["mode"]), meta["delta"], meta["k"],
-                   meta.get("info", {}), tuple(meta.get("weights", ())))
+        try:
+            return cls(method, child_model, parent_model, interactions, _pairs(meta["relations"]),
+                       _pairs(meta["skipped"]), {_pairs(s): v for s, v in meta["scores"]},
+                       np.asarray(meta["approach"]), meta["settle"], meta["mode"],
+                       # before version 3 the parent was fitted as the child
+                       meta.get("parent_mode", meta["mode"]), meta["delta"], meta["k"],
+                       meta.get("info", {}), tuple(meta.get("weights", ())))
+        except ValueError as exc:  # the skill's own checks (its weights against its relations)
+            raise SkillFileError(f"{path}: {exc}; the file is damaged") from exc
 
 
 def _pairs(items: Sequence[Sequence[str]]) -> tuple[Pair, ...]:
