@@ -52,8 +52,7 @@ class FitOptions:
     n_starts: int | None = None
     n_refine: int = 3
     prune_iterations: int = 3
-    coarse_iterations: int = 20  # 8 left upright ICP still sliding: whole-mug fits of
-    # seed-1000/1001 single views 2.19/2.11 mm (median) against 1.77/1.67 with 20, 1.70/1.65 40
+    coarse_iterations: int = 20  # 8 left upright ICP still sliding (docs/shape_models.md)
     coarse_points: int = 150
     max_iterations: int = 30
     tolerance: float = 1e-4
