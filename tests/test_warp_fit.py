@@ -5,13 +5,20 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from partwarp.geometry import chamfer, check_cloud, make_pose, rotation_angle, transform_points
+from partwarp.geometry import (
+    chamfer,
+    check_cloud,
+    make_pose,
+    rotation_angle,
+    skew,
+    transform_points,
+)
 from partwarp.objects import FAMILIES, get_family
 from partwarp.objects.rack import RackParams, build_rack
 from partwarp.observation import Camera, fuse, orbit_camera
 from partwarp.observe import observe
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
-from partwarp.warp.coarse import coarse_align
+from partwarp.warp.coarse import coarse_align, plane_step
 from partwarp.warp.evaluate import surface_chamfer
 from partwarp.warp.refine import seen_from
 
@@ -321,3 +328,29 @@ def test_model_points_behind_another_part_are_not_asked_to_be_seen():
     assert set(hidden_left) < set(everything)
     assert (points[hidden_left, 0] > -0.02).all()
     assert (points[hidden_left, 0] > 0.01).sum() == (points[everything, 0] > 0.01).sum()
+
+
+def test_the_batched_coarse_step_is_the_gauss_newton_step_of_its_residual_rows():
+    # plane_step sums the point-to-point rows in closed form; here they are written out
+    rng = np.random.default_rng(3)
+    S, m, weight = 4, 30, 0.1
+    y, x = rng.normal(size=(S, m, 3)), rng.normal(size=(S, m, 3))
+    n0 = rng.normal(size=(S, m, 3))
+    n0 /= np.linalg.norm(n0, axis=2, keepdims=True)
+    w = rng.uniform(0.5, 1.5, m)
+    w /= w.sum()
+    R, t = Rotation.random(S, random_state=rng).as_matrix(), rng.normal(size=(S, 3))
+    R_new, t_new = plane_step(y, n0, x, w, R, t, weight)
+    for s in range(S):
+        p, n = y[s] @ R[s].T + t[s], n0[s] @ R[s].T
+        centre = w @ x[s]
+        q, r = p - centre, p - x[s]
+        J = np.concatenate([np.concatenate([np.cross(q, n), n], 1)[:, None],
+                            np.sqrt(weight) * np.concatenate(
+                                [-skew(q), np.broadcast_to(np.eye(3), (m, 3, 3))], 2)], 1)
+        res = np.concatenate([(n * r).sum(1)[:, None], np.sqrt(weight) * r], 1)
+        H = np.einsum("m,mik,mil->kl", w, J, J) + 1e-9 * np.eye(6)
+        step = -np.linalg.solve(H, np.einsum("m,mik,mi->k", w, J, res))
+        turn = Rotation.from_rotvec(step[:3]).as_matrix()
+        assert np.allclose(R_new[s], turn @ R[s], atol=1e-10)
+        assert np.allclose(t_new[s], turn @ (t[s] - centre) + centre + step[3:], atol=1e-10)

@@ -78,16 +78,19 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
         src, src_n, dst, wts, cost = [], [], [], [], 0.0
         for (obs, mod), tree in zip(groups, trees, strict=True):
             # observed points in each start's model frame: R^T (x - t), (S, m, 3)
-            z = np.einsum("sji,smj->smi", R, x[obs][None] - t[:, None])
+            z = np.matmul(x[obs][None] - t[:, None], R)
             d, j = tree.query(z.reshape(-1, 3), k=1)
             d, j = d.reshape(len(R), -1), j.reshape(len(R), -1)
             n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(obs))))
-            kept = np.argsort(d, axis=1)[:, :n_keep]
-            cost = cost + (np.take_along_axis(d, kept, 1) ** 2).mean(1) / n_groups
-            matched = np.take_along_axis(j, kept, 1)
-            src.append(shape[mod][matched])
-            src_n.append(normals[mod][matched])
-            dst.append(x[obs][kept])
+            if n_keep < len(obs):
+                kept = np.argsort(d, axis=1)[:, :n_keep]
+                d, j = np.take_along_axis(d, kept, 1), np.take_along_axis(j, kept, 1)
+                dst.append(x[obs][kept])
+            else:
+                dst.append(np.broadcast_to(x[obs], (len(R), *x[obs].shape)))
+            cost = cost + (d**2).mean(1) / n_groups
+            src.append(shape[mod][j])
+            src_n.append(normals[mod][j])
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:
             return R, t, cost
@@ -104,21 +107,25 @@ def plane_step(y: np.ndarray, n0: np.ndarray, x: np.ndarray, w: np.ndarray, R: n
                t: np.ndarray, point_weight: float):
     """One batched Gauss-Newton step (SE(3)) of model points ``y`` (S, m, 3) with normals ``n0``
     onto observed ``x`` (S, m, 3), weights ``w`` (m,): the new (R, t)."""
-    p = np.einsum("sij,smj->smi", R, y) + t[:, None]
-    n = np.einsum("sij,smj->smi", R, n0)
+    p = np.matmul(y, R.transpose(0, 2, 1)) + t[:, None]
+    n = np.matmul(n0, R.transpose(0, 2, 1))
     centre = np.einsum("m,smi->si", w, x)
     q = p - centre[:, None]
     r = p - x
-    # unknowns: the turn, then the translation; point-to-plane rows [q x n, n], point-to-point
-    # rows [-[q]_x, I]
+    # unknowns: the turn, then the translation; point-to-plane rows [q x n, n]; the
+    # point-to-point rows [-[q]_x, I] are summed in closed form (their J^T J and J^T r)
     J_plane = np.concatenate([np.cross(q, n), n], axis=2)  # (S, m, 6)
-    J_point = np.concatenate([-skew(q.reshape(-1, 3)).reshape(q.shape + (3,)),
-                              np.broadcast_to(np.eye(3), q.shape + (3,))], axis=3)  # (S, m, 3, 6)
     r_plane = np.einsum("smi,smi->sm", n, r)
-    H = (np.einsum("m,smk,sml->skl", w, J_plane, J_plane)
-         + point_weight * np.einsum("m,smik,smil->skl", w, J_point, J_point))
-    g = (np.einsum("m,smk,sm->sk", w, J_plane, r_plane)
-         + point_weight * np.einsum("m,smik,smi->sk", w, J_point, r))
+    wq = w[:, None] * q
+    sum_q, sum_qq = wq.sum(1), np.matmul(wq.transpose(0, 2, 1), q)
+    H_point = np.zeros((len(R), 6, 6))
+    H_point[:, :3, :3] = np.trace(sum_qq, axis1=1, axis2=2)[:, None, None] * np.eye(3) - sum_qq
+    H_point[:, :3, 3:] = skew(sum_q)
+    H_point[:, 3:, :3] = -skew(sum_q)
+    H_point[:, 3:, 3:] = w.sum() * np.eye(3)
+    g_point = np.concatenate([np.cross(wq, r).sum(1), np.einsum("m,smi->si", w, r)], axis=1)
+    H = np.matmul((w[:, None] * J_plane).transpose(0, 2, 1), J_plane) + point_weight * H_point
+    g = np.einsum("m,smk,sm->sk", w, J_plane, r_plane) + point_weight * g_point
     H += 1e-9 * np.eye(6)  # a start matched to one flat patch is rank-deficient
     step = -np.linalg.solve(H, g[..., None])[..., 0]
     turn = Rotation.from_rotvec(step[:, :3]).as_matrix()
