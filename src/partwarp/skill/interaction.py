@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from partwarp.geometry import farthest_point_sampling, outward_axis
+from partwarp.geometry import farthest_point_sampling, frame_from_axis, outward_axis
 from partwarp.warp import Fit, ShapeModel
 from partwarp.warp.fit import slender
 
@@ -105,24 +105,16 @@ def parent_surface_points(model: ShapeModel, latent: np.ndarray | None) -> np.nd
     if latent is None or not slender(model):
         return warped
     mean = surface_points(model, None)
-    frames = [_axis_frame(points) for points in (mean, warped)]
-    (c_m, a_m, e1_m, e2_m), (c_w, a_w, e1_w, e2_w) = frames
-    turn = np.arctan2((mean - c_m) @ e2_m, (mean - c_m) @ e1_m)
+    # each shape's frame: origin at its centroid, z along its main axis (outward)
+    (x_m, y_m, _, c_m), (x_w, y_w, a_w, c_w) = (
+        frame_from_axis(points.mean(axis=0), outward_axis(points))[:3].T
+        for points in (mean, warped))
+    turn = np.arctan2((mean - c_m) @ y_m, (mean - c_m) @ x_m)
     local = warped - c_w
     along = local @ a_w
     radius = np.linalg.norm(local - np.outer(along, a_w), axis=1)
     return c_w + np.outer(along, a_w) + radius[:, None] * (
-        np.outer(np.cos(turn), e1_w) + np.outer(np.sin(turn), e2_w))
-
-
-def _axis_frame(points: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Centroid, main axis (outward) and two directions square to it, the first towards the
-    model frame's up (+z; +x for an axis along z)."""
-    axis = outward_axis(points)
-    ref = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    e1 = ref - (ref @ axis) * axis
-    e1 /= np.linalg.norm(e1)
-    return points.mean(axis=0), axis, e1, np.cross(axis, e1)
+        np.outer(np.cos(turn), x_w) + np.outer(np.sin(turn), y_w))
 
 
 def find_interaction_points(child: str, child_model: ShapeModel, child_fit: Fit, parent: str,
