@@ -70,27 +70,29 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
     Returns rotations (S, 3, 3), translations (S, 3) and the weighted mean squared point
     distance (S,), the starts' ranking.
     """
-    trees = [kd_tree(shape[mod]) for _, mod in groups]
+    # each group's observed points, model points and normals, gathered once for every step
+    gathered = [(x[obs], shape[mod], normals[mod]) for obs, mod in groups]
+    trees = [kd_tree(points) for _, points, _ in gathered]
     R = rotations.copy()
     t = x.mean(0) - np.einsum("sij,j->si", R, shape.mean(0))
     n_groups = len(groups)
     for it in range(opt.coarse_iterations + 1):
         src, src_n, dst, wts, cost = [], [], [], [], 0.0
-        for (obs, mod), tree in zip(groups, trees, strict=True):
+        for (seen, points, point_normals), tree in zip(gathered, trees, strict=True):
             # observed points in each start's model frame: R^T (x - t), (S, m, 3)
-            z = np.matmul(x[obs][None] - t[:, None], R)
+            z = np.matmul(seen[None] - t[:, None], R)
             d, j = tree.query(z.reshape(-1, 3), k=1)
             d, j = d.reshape(len(R), -1), j.reshape(len(R), -1)
-            n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(obs))))
-            if n_keep < len(obs):
+            n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(seen))))
+            if n_keep < len(seen):
                 kept = np.argsort(d, axis=1)[:, :n_keep]
                 d, j = np.take_along_axis(d, kept, 1), np.take_along_axis(j, kept, 1)
-                dst.append(x[obs][kept])
+                dst.append(seen[kept])
             else:
-                dst.append(np.broadcast_to(x[obs], (len(R), *x[obs].shape)))
+                dst.append(np.broadcast_to(seen, (len(R), *seen.shape)))
             cost = cost + (d**2).mean(1) / n_groups
-            src.append(shape[mod][j])
-            src_n.append(normals[mod][j])
+            src.append(points[j])
+            src_n.append(point_normals[j])
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:
             return R, t, cost
