@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from partwarp.geometry import chamfer
+from partwarp.geometry import chamfer, estimate_normals
 from partwarp.objects import get_family
 from partwarp.warp import FORMAT_VERSION, ModelFileError, ShapeModel, train_shape_model
-from partwarp.warp.model import pca_normals
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +56,7 @@ def test_normals_are_unit_surface_normals(model, meshes):
 
 def test_point_set_normals_are_estimated_by_local_pca():
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
-    normals = pca_normals(sphere.sample(3000, seed=0))
+    normals = estimate_normals(sphere.sample(3000, seed=0))
     points = sphere.sample(3000, seed=0)
     radial = points / np.linalg.norm(points, axis=1, keepdims=True)
     assert np.median(np.abs(np.einsum("ij,ij->i", normals, radial))) > 0.99

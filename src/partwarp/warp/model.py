@@ -22,11 +22,10 @@ from typing import Any
 
 import numpy as np
 import trimesh
-from scipy.spatial import cKDTree
 
 from partwarp.conventions import RandomLike, as_generator
 from partwarp.fileformat import FormatError, read_npz, write_npz
-from partwarp.geometry import chamfer, check_points, farthest_point_sampling
+from partwarp.geometry import chamfer, check_points, estimate_normals, farthest_point_sampling
 from partwarp.warp.registration import register_nonrigid
 
 FORMAT_NAME = "partwarp.shape_model"
@@ -190,7 +189,7 @@ def train_shape_model(
     dense, dense_normals = _example_points(examples[ci], ci, 2 * n_points, rng)
     chosen = farthest_point_sampling(dense, n_points, rng)
     canonical = dense[chosen]
-    normals = dense_normals[chosen] if dense_normals is not None else pca_normals(canonical)
+    normals = dense_normals[chosen] if dense_normals is not None else estimate_normals(canonical)
     source = coarse[ci]
     example = examples[ci]
     mesh = example if isinstance(example, trimesh.Trimesh) else None
@@ -246,12 +245,3 @@ def _example_points(example: Example, index: int, n: int,
         pts, faces = trimesh.sample.sample_surface(example, n, seed=rng)
         return np.asarray(pts, dtype=np.float64), np.asarray(example.face_normals[faces])
     return check_points(example, f"training example {index}", min_points=4), None
-
-
-def pca_normals(points: np.ndarray, k: int = 12) -> np.ndarray:
-    """Unit normals (n, 3) of a point set (n, 3): the least-variance direction of each point's
-    ``k`` nearest neighbours (sign arbitrary; point-to-plane residuals do not need it)."""
-    _, nearest = cKDTree(points).query(points, k=min(k, len(points)))
-    local = points[nearest] - points[nearest].mean(axis=1, keepdims=True)  # (n, k, 3)
-    _, vectors = np.linalg.eigh(np.einsum("nki,nkj->nij", local, local))
-    return vectors[:, :, 0]
