@@ -304,8 +304,9 @@ def test_any_pose_starts_turn_a_tilted_mug_30_degrees_towards_its_pose():
         axis = np.array([np.cos(azimuth), np.sin(azimuth), 0.0])  # a tilt
         turn = Rotation.from_rotvec(np.radians(30.0) * axis).as_matrix()
         seen = points[points[:, 0] > -0.01] @ turn.T + [0.4, 0.0, 0.2]  # one side of the mug
-        R, _, _ = coarse_align(points, normals, seen[rng.permutation(len(seen))[:150]],
-                               [(np.arange(150), np.arange(len(points)))], np.eye(3)[None],
+        x = seen[rng.permutation(len(seen))[:150]]
+        R, _, _ = coarse_align(points, normals, x, [(np.arange(150), np.arange(len(points)))],
+                               np.eye(3)[None], x.mean(0, keepdims=True) - points.mean(0),
                                "any", FitOptions())
         assert np.degrees(rotation_angle(R[0], turn)) < 10.0
 

@@ -6,6 +6,9 @@ step in any pose), plus the nearest-point matching within match groups that both
 
 from __future__ import annotations
 
+import weakref
+from collections.abc import Sequence
+
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
@@ -21,6 +24,13 @@ matched to its nearest model point among the group's model points."""
 
 UPRIGHT_STARTS = 12  # evenly spaced yaws
 ICOSAHEDRAL_STARTS = 60  # the icosahedral group covers SO(3) evenly (max gap about 37 degrees)
+SHIFT = 0.5  # any pose: each rotation also starts this many rms radii of the mean shape to either
+# side of the cloud's centroid along its thinnest axis. A view of one side of an object has its
+# centroid that far towards the camera (the thinnest axis, for a shell seen from one side); from
+# the centroid, 2 of 20 mugs (seeds 1000, 1001) had no start in the right basin
+GRID_CELLS = 40  # cells along the longest side of a NearestGrid's box
+GRID_CANDIDATES = 8  # points per cell
+GRID_PAD = 0.25  # the box around the points, in their longest extent
 
 
 def start_rotations(mode: Mode, n_starts: int | None, rng: np.random.Generator) -> np.ndarray:
@@ -35,6 +45,65 @@ def start_rotations(mode: Mode, n_starts: int | None, rng: np.random.Generator) 
     if n == ICOSAHEDRAL_STARTS:
         return (offset * Rotation.create_group("I")).as_matrix()
     return (offset * Rotation.random(n, random_state=rng)).as_matrix()
+
+
+def start_poses(mode: Mode, n_starts: int | None, rng: np.random.Generator, shape: np.ndarray,
+                x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start rotations (S, 3, 3) of :func:`start_rotations` and translations (S, 3) that put
+    the mean shape's (N, 3) centroid on the observed cloud's (n, 3), in any pose also
+    ``SHIFT`` to either side of it."""
+    rotations = start_rotations(mode, n_starts, rng)
+    centres = [x.mean(0)]
+    if mode == "any":
+        thinnest = np.linalg.svd(x - x.mean(0), full_matrices=False)[2][2]
+        radius = np.sqrt(((shape - shape.mean(0))**2).sum(1).mean())
+        centres += [x.mean(0) + sign * SHIFT * radius * thinnest for sign in (-1.0, 1.0)]
+    R = np.concatenate([rotations] * len(centres))
+    t = np.concatenate([c - rotations @ shape.mean(0) for c in centres])
+    return R, t
+
+
+class NearestGrid:
+    """Approximate nearest points for the coarse stage, 4x faster than a KD-tree query: a grid
+    over the points' box (padded by ``GRID_PAD``) whose cells each hold the ``GRID_CANDIDATES``
+    points nearest their centre; a query gets the nearest of its cell's. On the coarse stage's
+    queries of a mug (mean shape, 5000 points) 96% were exact, the others 0.015 mm farther on
+    average."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        lo, hi = points.min(0), points.max(0)
+        pad = GRID_PAD * float((hi - lo).max())
+        self.lo = lo - pad
+        self.cell = float((hi - lo).max() + 2 * pad) / GRID_CELLS
+        self.shape = np.ceil((hi - lo + 2 * pad) / self.cell).astype(np.int64)
+        self.strides = np.array([self.shape[1] * self.shape[2], self.shape[2], 1])
+        centres = self.lo + self.cell * (np.indices(self.shape).reshape(3, -1).T + 0.5)
+        k = min(GRID_CANDIDATES, len(points))
+        self.candidates = kd_tree(points).query(centres, k=k)[1].reshape(len(centres), k)
+        self.points = points
+
+    def query(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances (m,) and indices (m,) of the (approximately) nearest points of z (m, 3)."""
+        cell = np.clip(((z - self.lo) / self.cell).astype(np.int64), 0, self.shape - 1)
+        candidates = self.candidates[cell @ self.strides]  # (m, k)
+        offsets = self.points[candidates] - z[:, None]
+        d2 = np.einsum("mki,mki->mk", offsets, offsets)
+        best = d2.argmin(1)
+        rows = np.arange(len(z))
+        return np.sqrt(d2[rows, best]), candidates[rows, best]
+
+
+_GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def nearest_grids(owner: object, shape: np.ndarray, groups: Groups) -> list[NearestGrid]:
+    """The grid of every group's model points of ``shape``, built once per ``owner`` (the
+    immutable shape model whose mean shape it is) and group."""
+    built = _GRIDS.setdefault(owner, {})
+    for _, mod in groups:
+        if mod.tobytes() not in built:
+            built[mod.tobytes()] = NearestGrid(shape[mod])
+    return [built[mod.tobytes()] for _, mod in groups]
 
 
 def match_points(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float):
@@ -57,8 +126,11 @@ def match_points(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float)
 
 
 def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: Groups,
-                 rotations: np.ndarray, mode: Mode, opt: FitOptions):
-    """Vectorised trimmed ICP of the mean shape (N, 3), with its normals, from S start rotations.
+                 rotations: np.ndarray, translations: np.ndarray, mode: Mode, opt: FitOptions,
+                 lookups: Sequence[NearestGrid] | None = None):
+    """Vectorised trimmed ICP of the mean shape (N, 3), with its normals, from S start poses
+    (rotations (S, 3, 3), translations (S, 3)); ``lookups``: each group's :class:`NearestGrid`
+    (built here if None).
 
     Upright, each step is the closed-form yaw Procrustes of the point-to-point matches. In any
     pose it is one Gauss-Newton step of the point-to-plane residual plus ``point_weight`` times
@@ -67,21 +139,24 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
     icosahedral starts' largest gap), did not reach the right turn in 8 steps. Upright, the
     point-to-point optimum is the better start for what the refinement's point-to-plane
     objective hardly sees (a cup's yaw against its labels, a peg's slide along its axis).
-    Returns rotations (S, 3, 3), translations (S, 3) and the weighted mean squared point
-    distance (S,), the starts' ranking.
+    After ``coarse_prune_iterations`` steps only the ``coarse_keep`` cheapest starts go on.
+    Returns rotations, translations and the weighted mean squared point distance (the starts'
+    ranking) of the starts that went on.
     """
     # each group's observed points, model points and normals, gathered once for every step
     gathered = [(x[obs], shape[mod], normals[mod]) for obs, mod in groups]
-    trees = [kd_tree(points) for _, points, _ in gathered]
-    R = rotations.copy()
-    t = x.mean(0) - np.einsum("sij,j->si", R, shape.mean(0))
+    if lookups is None:
+        lookups = [NearestGrid(points) for _, points, _ in gathered]
+    R, t = rotations.copy(), translations.copy()
     n_groups = len(groups)
     for it in range(opt.coarse_iterations + 1):
         src, src_n, dst, wts, cost = [], [], [], [], 0.0
-        for (seen, points, point_normals), tree in zip(gathered, trees, strict=True):
+        for (seen, points, point_normals), lookup in zip(gathered, lookups, strict=True):
             # observed points in each start's model frame: R^T (x - t), (S, m, 3)
             z = np.matmul(seen[None] - t[:, None], R)
-            d, j = tree.query(z.reshape(-1, 3), k=1)
+            # the steps match approximately, the final ranking exactly
+            d, j = (kd_tree(points).query(z.reshape(-1, 3), k=1) if it == opt.coarse_iterations
+                    else lookup.query(z.reshape(-1, 3)))
             d, j = d.reshape(len(R), -1), j.reshape(len(R), -1)
             n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(seen))))
             if n_keep < len(seen):
@@ -96,6 +171,10 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:
             return R, t, cost
+        if it == opt.coarse_prune_iterations and len(R) > opt.coarse_keep:
+            going_on = np.argsort(cost)[: opt.coarse_keep]
+            R, t = R[going_on], t[going_on]
+            src, src_n, dst = ([a[going_on] for a in arrays] for arrays in (src, src_n, dst))
         model_points, w = np.concatenate(src, 1), np.concatenate(wts)
         if mode == "upright":
             R, t = yaw_procrustes(model_points, np.concatenate(dst, 1), w)

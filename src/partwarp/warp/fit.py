@@ -47,7 +47,7 @@ from partwarp.geometry import (
     transform_points,
 )
 from partwarp.observation import as_viewpoints
-from partwarp.warp.coarse import Groups, coarse_align, start_rotations
+from partwarp.warp.coarse import Groups, coarse_align, nearest_grids, start_poses
 from partwarp.warp.model import ShapeModel
 from partwarp.warp.options import FitOptions
 from partwarp.warp.refine import Problem, refine, stretched
@@ -225,12 +225,13 @@ def _fit(model: ShapeModel, x: np.ndarray, groups: Groups, mode: Mode, opt: FitO
     """:func:`fit_shape` after input checks: coarse starts, pruned Gauss-Newton;
     ``cameras``: their positions and the occluders."""
     mean_shape = model.generate_points(None)
-    rotations = start_rotations(mode, opt.n_starts, rng)
+    rotations, translations = start_poses(mode, opt.n_starts, rng, mean_shape, x)
     # the first points of the random subset are a smaller random subset: enough to rank starts
     coarse_groups = [(o[o < opt.coarse_points], m) for o, m in groups]
     coarse_groups = [(o, m) for o, m in coarse_groups if len(o)] or groups
-    coarse_R, coarse_t, coarse_cost = coarse_align(mean_shape, model.normals, x, coarse_groups,
-                                                    rotations, mode, opt)
+    coarse_R, coarse_t, coarse_cost = coarse_align(
+        mean_shape, model.normals, x, coarse_groups, rotations, translations, mode, opt,
+        nearest_grids(model, mean_shape, coarse_groups))
     problem = Problem(model, x, groups, mode, opt, *cameras)
     # every kept start gets a few steps, then only the cheapest goes on (most converge alike)
     unit_size = np.zeros((3 if opt.axis_scale else 1) + (opt.stretch_std is not None))

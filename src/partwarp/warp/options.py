@@ -13,7 +13,9 @@ class FitOptions:
 
     ``n_starts``: rigid starts (default 12 yaws upright, the 60 rotations of the icosahedral
     group in any pose; other counts draw random rotations);
-    ``coarse_points``: observed points used to rank starts; ``n_refine``: starts that get
+    ``coarse_points``: observed points used to rank starts; ``coarse_keep``: starts that go on
+    after ``coarse_prune_iterations`` of the ``coarse_iterations`` rigid steps (the others were
+    not among the few refined after 20 steps either); ``n_refine``: starts that get
     ``prune_iterations`` Gauss-Newton steps before all but the cheapest are dropped;
     ``max_points``: observed points kept (random subset); ``noise``: residual scale of the data
     term; ``trim``: fraction of worst matches dropped; ``robust_scale``: Cauchy loss scale;
@@ -54,6 +56,8 @@ class FitOptions:
     prune_iterations: int = 3
     coarse_iterations: int = 20  # 8 left upright ICP still sliding (docs/shape_models.md)
     coarse_points: int = 150
+    coarse_keep: int = 24
+    coarse_prune_iterations: int = 6
     max_iterations: int = 30
     tolerance: float = 1e-4
     trim: float = 0.0
@@ -78,7 +82,8 @@ class FitOptions:
 
     def __post_init__(self) -> None:
         counts = {"n_refine": 1, "prune_iterations": 0, "coarse_iterations": 0,
-                  "coarse_points": 1, "max_iterations": 1, "max_points": 1, "min_points": 1,
+                  "coarse_points": 1, "coarse_keep": 1, "coarse_prune_iterations": 0,
+                  "max_iterations": 1, "max_points": 1, "min_points": 1,
                   "visible_points": 1}
         for name, least in counts.items():
             value = getattr(self, name)
