@@ -80,17 +80,18 @@ class NearestGrid:
         centres = self.lo + self.cell * (np.indices(self.shape).reshape(3, -1).T + 0.5)
         k = min(GRID_CANDIDATES, len(points))
         self.candidates = kd_tree(points).query(centres, k=k)[1].reshape(len(centres), k)
-        self.points = points
+        # their coordinates per cell, single precision: half the memory traffic of a query
+        self.candidate_points = points[self.candidates].astype(np.float32)
 
     def query(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances (m,) and indices (m,) of the (approximately) nearest points of z (m, 3)."""
-        cell = np.clip(((z - self.lo) / self.cell).astype(np.int64), 0, self.shape - 1)
-        candidates = self.candidates[cell @ self.strides]  # (m, k)
-        offsets = self.points[candidates] - z[:, None]
+        ijk = np.clip(((z - self.lo) / self.cell).astype(np.int64), 0, self.shape - 1)
+        cell = ijk @ self.strides
+        offsets = self.candidate_points[cell] - z[:, None].astype(np.float32)
         d2 = np.einsum("mki,mki->mk", offsets, offsets)
-        best = d2.argmin(1)
-        rows = np.arange(len(z))
-        return np.sqrt(d2[rows, best]), candidates[rows, best]
+        best = d2.argmin(1)[:, None]
+        return (np.sqrt(np.take_along_axis(d2, best, 1)[:, 0], dtype=np.float64),
+                np.take_along_axis(self.candidates[cell], best, 1)[:, 0])
 
 
 _GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
