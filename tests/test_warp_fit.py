@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import (
@@ -18,7 +19,7 @@ from partwarp.objects.rack import RackParams, build_rack
 from partwarp.observation import Camera, fuse, orbit_camera
 from partwarp.observe import observe
 from partwarp.warp import FitOptions, fit_shape, train_shape_model
-from partwarp.warp.coarse import coarse_align, plane_step
+from partwarp.warp.coarse import NearestGrid, coarse_align, plane_step, start_poses
 from partwarp.warp.evaluate import surface_chamfer
 from partwarp.warp.refine import seen_from
 
@@ -252,6 +253,8 @@ def test_no_object_in_metres_is_refused_by_the_cloud_checks(family):
     ({"slender_visible_trim": 1.0}, r"slender_visible_trim is a fraction"),
     ({"slender_visible_weight": -1.0}, "slender_visible_weight must be >= 0"),
     ({"facing_margin": -2.0}, r"facing_margin is a cosine in \(-1, 1\] or None"),
+    ({"coarse_keep": 0}, "coarse_keep must be an integer >= 1"),
+    ({"coarse_prune_iterations": -1}, "coarse_prune_iterations must be an integer >= 0"),
 ])
 def test_bad_fit_options_are_refused_when_made(options, message):
     with pytest.raises(ValueError, match=message):
@@ -355,3 +358,45 @@ def test_the_batched_coarse_step_is_the_gauss_newton_step_of_its_residual_rows()
         turn = Rotation.from_rotvec(step[:3]).as_matrix()
         assert np.allclose(R_new[s], turn @ R[s], atol=1e-10)
         assert np.allclose(t_new[s], turn @ (t[s] - centre) + centre + step[3:], atol=1e-10)
+
+
+def test_the_coarse_grid_finds_the_nearest_model_point_of_queries_near_the_surface():
+    mug = get_family("mug").sample("train", np.random.default_rng(5)).mesh()
+    points = trimesh.sample.sample_surface(mug, 5000, seed=0)[0]
+    rng = np.random.default_rng(6)
+    near = points[rng.integers(0, len(points), 3000)] + rng.normal(0, 0.003, (3000, 3))
+    far = rng.uniform(points.min(0) - 0.1, points.max(0) + 0.1, (1000, 3))  # outside the box
+    exact_d, exact_j = cKDTree(points).query(np.concatenate([near, far]))
+    d, j = NearestGrid(points).query(np.concatenate([near, far]))
+    assert np.allclose(d, np.linalg.norm(points[j] - np.concatenate([near, far]), axis=1))
+    assert (d >= exact_d - 1e-6).all()  # a real point: never nearer than the nearest
+    assert np.mean(j[:3000] == exact_j[:3000]) > 0.9
+    assert np.mean(d[:3000] - exact_d[:3000]) < 1e-4  # 0.1 mm
+    assert np.median(d[3000:] / exact_d[3000:]) < 1.2  # far queries: a point about as near
+
+
+def test_any_pose_starts_put_the_shape_on_and_beside_a_one_sided_cloud():
+    shape = np.random.default_rng(0).normal(size=(500, 3)) * 0.03
+    side = np.random.default_rng(1).uniform(-0.05, 0.05, (300, 3)) * [1.0, 1.0, 0.05]  # a slab
+    R, t = start_poses("any", None, np.random.default_rng(2), shape, side)
+    assert len(R) == len(t) == 3 * 60  # the icosahedral group, on the centroid and either side
+    centres = np.einsum("sij,j->si", R, shape.mean(0)) + t
+    offsets = centres - side.mean(0)
+    assert np.allclose(offsets[:60], 0.0)
+    assert np.allclose(offsets[60:, :2], 0.0, atol=1e-3)  # along the slab's thin axis, z
+    assert np.allclose(np.abs(offsets[60:, 2]), 0.5 * np.sqrt((shape.var(0)).sum()), rtol=0.01)
+    R, t = start_poses("upright", None, np.random.default_rng(2), shape, side)
+    assert len(R) == 12 and np.allclose(np.einsum("sij,j->si", R, shape.mean(0)) + t,
+                                        side.mean(0))
+
+
+def test_the_coarse_stage_keeps_only_its_cheapest_starts_after_pruning():
+    mug = get_family("mug").sample("train", np.random.default_rng(3)).mesh()
+    points, faces = trimesh.sample.sample_surface(mug, 2000, seed=0)
+    x = points[np.random.default_rng(4).permutation(len(points))[:150]] + [0.1, 0.0, 0.0]
+    R0, t0 = start_poses("any", None, np.random.default_rng(5), points, x)
+    groups = [(np.arange(150), np.arange(len(points)))]
+    options = FitOptions(coarse_keep=10, coarse_prune_iterations=2)
+    R, t, cost = coarse_align(points, mug.face_normals[faces], x, groups, R0, t0, "any", options)
+    assert R.shape == (10, 3, 3) and t.shape == (10, 3) and cost.shape == (10,)
+    assert np.sqrt(cost.min()) < 0.002  # the starts that went on include the right one

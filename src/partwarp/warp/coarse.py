@@ -26,8 +26,10 @@ UPRIGHT_STARTS = 12  # evenly spaced yaws
 ICOSAHEDRAL_STARTS = 60  # the icosahedral group covers SO(3) evenly (max gap about 37 degrees)
 SHIFT = 0.5  # any pose: each rotation also starts this many rms radii of the mean shape to either
 # side of the cloud's centroid along its thinnest axis. A view of one side of an object has its
-# centroid that far towards the camera (the thinnest axis, for a shell seen from one side); from
-# the centroid, 2 of 20 mugs (seeds 1000, 1001) had no start in the right basin
+# centroid off the object's, towards the camera: about along the thinnest axis of a shell seen
+# from one side (which side is unknown without the camera). From the centroid alone, 2 of 10
+# whole-mug views (benchmarks/fit_accuracy.py's, seed 1000) had no start that the steps took
+# within 20 degrees of the truth
 GRID_CELLS = 40  # cells along the longest side of a NearestGrid's box
 GRID_CANDIDATES = 8  # points per cell
 GRID_PAD = 0.25  # the box around the points, in their longest extent
