@@ -400,3 +400,6 @@ def test_the_coarse_stage_keeps_only_its_cheapest_starts_after_pruning():
     R, t, cost = coarse_align(points, mug.face_normals[faces], x, groups, R0, t0, "any", options)
     assert R.shape == (10, 3, 3) and t.shape == (10, 3) and cost.shape == (10,)
     assert np.sqrt(cost.min()) < 0.002  # the starts that went on include the right one
+    wider = FitOptions(coarse_keep=10, coarse_prune_iterations=2, n_refine=15)
+    assert len(coarse_align(points, mug.face_normals[faces], x, groups, R0, t0, "any",
+                            wider)[0]) == 15  # never fewer than the refinement takes

@@ -103,10 +103,11 @@ def nearest_grids(owner: object, shape: np.ndarray, groups: Groups) -> list[Near
     """The grid of every group's model points of ``shape``, built once per ``owner`` (the
     immutable shape model whose mean shape it is) and group."""
     built = _GRIDS.setdefault(owner, {})
-    for _, mod in groups:
-        if mod.tobytes() not in built:
-            built[mod.tobytes()] = NearestGrid(shape[mod])
-    return [built[mod.tobytes()] for _, mod in groups]
+    keys = [mod.tobytes() for _, mod in groups]
+    for key, (_, mod) in zip(keys, groups, strict=True):
+        if key not in built:
+            built[key] = NearestGrid(shape[mod])
+    return [built[key] for key in keys]
 
 
 def match_points(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float):
@@ -142,7 +143,8 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
     icosahedral starts' largest gap), did not reach the right turn in 8 steps. Upright, the
     point-to-point optimum is the better start for what the refinement's point-to-plane
     objective hardly sees (a cup's yaw against its labels, a peg's slide along its axis).
-    After ``coarse_prune_iterations`` steps only the ``coarse_keep`` cheapest starts go on.
+    After ``coarse_prune_iterations`` steps only the ``coarse_keep`` (at least ``n_refine``)
+    cheapest starts go on.
     Returns rotations, translations and the weighted mean squared point distance (the starts'
     ranking) of the starts that went on.
     """
@@ -174,8 +176,8 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:
             return R, t, cost
-        if it == opt.coarse_prune_iterations and len(R) > opt.coarse_keep:
-            going_on = np.argsort(cost)[: opt.coarse_keep]
+        if it == opt.coarse_prune_iterations and len(R) > max(opt.coarse_keep, opt.n_refine):
+            going_on = np.argsort(cost)[: max(opt.coarse_keep, opt.n_refine)]
             R, t = R[going_on], t[going_on]
             src, src_n, dst = ([a[going_on] for a in arrays] for arrays in (src, src_n, dst))
         model_points, w = np.concatenate(src, 1), np.concatenate(wts)

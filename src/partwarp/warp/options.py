@@ -11,11 +11,12 @@ import numpy as np
 class FitOptions:
     """Settings of :func:`fit_shape`; lengths in metres.
 
-    ``n_starts``: rigid starts (default 12 yaws upright, the 60 rotations of the icosahedral
-    group in any pose; other counts draw random rotations);
-    ``coarse_points``: observed points used to rank starts; ``coarse_keep``: starts that go on
-    after ``coarse_prune_iterations`` of the ``coarse_iterations`` rigid steps (the others were
-    not among the few refined after 20 steps either); ``n_refine``: starts that get
+    ``n_starts``: start rotations (default 12 yaws upright, the 60 rotations of the icosahedral
+    group in any pose, where each starts on three centres, :func:`~partwarp.warp.coarse.
+    start_poses`; other counts draw random rotations); ``coarse_points``: observed points used
+    to rank starts; ``coarse_keep``: starts that go on after ``coarse_prune_iterations`` of the
+    ``coarse_iterations`` rigid steps (at least ``n_refine``; pruned sooner, the right start was
+    lost: docs/shape_models.md); ``n_refine``: starts that get
     ``prune_iterations`` Gauss-Newton steps before all but the cheapest are dropped;
     ``max_points``: observed points kept (random subset); ``noise``: residual scale of the data
     term; ``trim``: fraction of worst matches dropped; ``robust_scale``: Cauchy loss scale;
