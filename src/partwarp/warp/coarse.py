@@ -81,7 +81,8 @@ class NearestGrid:
         self.strides = np.array([self.shape[1] * self.shape[2], self.shape[2], 1])
         centres = self.lo + self.cell * (np.indices(self.shape).reshape(3, -1).T + 0.5)
         k = min(GRID_CANDIDATES, len(points))
-        self.candidates = kd_tree(points).query(centres, k=k)[1].reshape(len(centres), k)
+        self.tree = kd_tree(points)  # kept: the coarse stage's final ranking matches exactly
+        self.candidates = self.tree.query(centres, k=k)[1].reshape(len(centres), k)
         # their coordinates per cell, single precision: half the memory traffic of a query
         self.candidate_points = points[self.candidates].astype(np.float32)
 
@@ -160,7 +161,7 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
             # observed points in each start's model frame: R^T (x - t), (S, m, 3)
             z = np.matmul(seen[None] - t[:, None], R)
             # the steps match approximately, the final ranking exactly
-            d, j = (kd_tree(points).query(z.reshape(-1, 3), k=1) if it == opt.coarse_iterations
+            d, j = (lookup.tree.query(z.reshape(-1, 3), k=1) if it == opt.coarse_iterations
                     else lookup.query(z.reshape(-1, 3)))
             d, j = d.reshape(len(R), -1), j.reshape(len(R), -1)
             n_keep = max(1, int(np.ceil((1.0 - opt.trim) * len(seen))))
