@@ -66,7 +66,8 @@ def start_poses(mode: Mode, n_starts: int | None, rng: np.random.Generator, shap
 
 
 class NearestGrid:
-    """Approximate nearest points for the coarse stage, 4x faster than a KD-tree query: a grid
+    """Approximate nearest points for the coarse stage, about 10x faster than a KD-tree query
+    (27,000 queries near a 5000-point mug: 2.3 ms against 20-28; 5.4 with fancy indexing): a grid
     over the points' box (padded by ``GRID_PAD``) whose cells each hold the ``GRID_CANDIDATES``
     points nearest their centre; a query gets the nearest of its cell's. On the coarse stage's
     queries of a mug (mean shape, 5000 points) 96% were exact, the others 0.015 mm farther on
@@ -83,18 +84,23 @@ class NearestGrid:
         k = min(GRID_CANDIDATES, len(points))
         self.tree = kd_tree(points)  # kept: the coarse stage's final ranking matches exactly
         self.candidates = self.tree.query(centres, k=k)[1].reshape(len(centres), k)
-        # their coordinates per cell, single precision: half the memory traffic of a query
-        self.candidate_points = points[self.candidates].astype(np.float32)
+        # their coordinates per cell, (cells, 3, k), single precision: half the memory traffic
+        # of a query, and each coordinate's k candidates side by side
+        self.candidate_points = np.ascontiguousarray(
+            points[self.candidates].astype(np.float32).transpose(0, 2, 1))
 
     def query(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances (m,) and indices (m,) of the (approximately) nearest points of z (m, 3)."""
-        ijk = np.clip(((z - self.lo) / self.cell).astype(np.int64), 0, self.shape - 1)
-        cell = ijk @ self.strides
-        offsets = self.candidate_points[cell] - z[:, None].astype(np.float32)
-        d2 = np.einsum("mki,mki->mk", offsets, offsets)
-        best = d2.argmin(1)[:, None]
-        return (np.sqrt(np.take_along_axis(d2, best, 1)[:, 0], dtype=np.float64),
-                np.take_along_axis(self.candidates[cell], best, 1)[:, 0])
+        ijk = ((z - self.lo) / self.cell).astype(np.int64)
+        cell = np.clip(ijk, 0, self.shape - 1, out=ijk) @ self.strides
+        near = np.take(self.candidate_points, cell, axis=0)  # np.take: 6x fancy indexing's speed
+        zf = z.astype(np.float32)
+        d2 = np.square(near[:, 0] - zf[:, :1])
+        d2 += np.square(near[:, 1] - zf[:, 1:2])
+        d2 += np.square(near[:, 2] - zf[:, 2:])
+        best = d2.argmin(1)
+        return (np.sqrt(np.take_along_axis(d2, best[:, None], 1)[:, 0], dtype=np.float64),
+                np.take(self.candidates, cell * self.candidates.shape[1] + best))
 
 
 _GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -119,7 +125,7 @@ def match_points(points: np.ndarray, x: np.ndarray, groups: Groups, trim: float)
     obs_all, mod_all, w_all, d_all = [], [], [], []
     for obs, mod in groups:
         # one tree per group and step: the model moves and warps between steps
-        d, j = kd_tree(points[mod]).query(x[obs], k=1)
+        d, j = kd_tree(np.take(points, mod, axis=0)).query(x[obs], k=1)
         n_keep = max(1, int(np.ceil((1.0 - trim) * len(obs))))
         kept = np.argpartition(d, n_keep - 1)[:n_keep] if n_keep < len(obs) else slice(None)
         obs_all.append(obs[kept])
@@ -172,8 +178,8 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
             else:
                 dst.append(np.broadcast_to(seen, (len(R), *seen.shape)))
             cost = cost + (d**2).mean(1) / n_groups
-            src.append(points[j])
-            src_n.append(point_normals[j])
+            src.append(np.take(points, j, axis=0))  # np.take: fancy indexing's, faster
+            src_n.append(np.take(point_normals, j, axis=0))
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:
             return R, t, cost

@@ -87,10 +87,11 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_si
             idx = problem.visible_idx
             obs, mod, w = add_visible_matches(q[idx] + t, model.normals[idx] @ R.T, problem,
                                                obs, mod, w, idx)
-        r = q[mod] + t - x[obs]  # (m, 3)
+        q_mod = np.take(q, mod, axis=0)  # np.take: fancy indexing's result, faster
+        r = q_mod + t - np.take(x, obs, axis=0)  # (m, 3)
         # the warp's effect on normals is ignored: canonical normals, rotated (and, scaled
         # per axis or stretched, sheared as a surface's normals are)
-        normal = model.normals[mod]
+        normal = np.take(model.normals, mod, axis=0)
         if k > 1 or stretching:
             normal = _unit(stretched(normal, u, 1.0 / a) / s)
         normal = normal @ R.T
@@ -111,8 +112,8 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_si
         if it == max_iterations or previous - cost < opt.tolerance * cost:
             break
         previous = cost
-        J = jacobian(q[mod], stretched(comps[:, mod], u, a), R, s, mode, opt.fit_scale,
-                     ys[mod])  # (m, 3, p)
+        J = jacobian(q_mod, stretched(np.take(comps, mod, axis=1), u, a), R, s, mode,
+                     opt.fit_scale, np.take(ys, mod, axis=0))  # (m, 3, p)
         if stretching:  # d/d(log a): the stretched share of each point, scaled and turned
             j_stretch = a * ((y[mod] - c) @ u)[:, None] * ((s * u) @ R.T)  # (m, 3)
             J = np.concatenate([J, j_stretch[:, :, None]], axis=2)
