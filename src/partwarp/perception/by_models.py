@@ -105,22 +105,20 @@ def place_small_parts(main: np.ndarray, small: np.ndarray, up: np.ndarray,
 
 def _search(probe: np.ndarray, left: np.ndarray, cap: np.ndarray, seen: cKDTree,
             centre: np.ndarray, up: np.ndarray, slides: np.ndarray) -> tuple[np.ndarray, float]:
-    """The turn (3, 3) and slide (m) of :func:`place_small_parts`."""
-    best_turn, best_slide, best_cost = np.eye(3), 0.0, np.inf
-    for angle in np.radians(np.arange(0.0, 360.0, TURN_STEP_DEG)):
-        turn = Rotation.from_rotvec(angle * up).as_matrix()
-        moved = (probe @ turn.T + centre)[None] + slides[:, None, None] * up  # (slides, k, 3)
-        # the points left explained, and the moved part itself on seen surface
-        flat = moved.reshape(-1, 3)
-        squared = (flat * flat).sum(1)[:, None] + (left * left).sum(1) - 2.0 * flat @ left.T
-        gaps = np.sqrt(np.maximum(squared.reshape(len(slides), -1, len(left)).min(1), 0.0))
-        on_surface = seen.query(flat)[0].reshape(len(slides), -1)
-        cost = (np.minimum(gaps, cap).mean(1)
-                + np.minimum(on_surface, EXPLAINED_M).mean(1))
-        i = int(np.argmin(cost))
-        if cost[i] < best_cost - 1e-12:
-            best_turn, best_slide, best_cost = turn, float(slides[i]), cost[i]
-    return best_turn, best_slide
+    """The turn (3, 3) and slide (m) of :func:`place_small_parts`, every placement at once: the
+    points left, moved by each placement's inverse, against one tree of the part's points (the
+    same distances as moving the part)."""
+    angles = np.radians(np.arange(0.0, 360.0, TURN_STEP_DEG))
+    turns = Rotation.from_rotvec(angles[:, None] * up).as_matrix()  # (a, 3, 3)
+    offsets = centre + slides[:, None] * up  # (s, 3)
+    # left in each placement's part frame: turn^T (left - offset), (a, s, n, 3)
+    back = np.einsum("sni,aij->asnj", left[None] - offsets[:, None], turns)
+    gaps = cKDTree(probe).query(back.reshape(-1, 3))[0].reshape(*back.shape[:3])
+    moved = np.einsum("kj,aij->aki", probe, turns)[:, None] + offsets[None, :, None]
+    on_surface = seen.query(moved.reshape(-1, 3))[0].reshape(*moved.shape[:3])
+    cost = np.minimum(gaps, cap).mean(2) + np.minimum(on_surface, EXPLAINED_M).mean(2)
+    a, s = np.unravel_index(int(np.argmin(cost)), cost.shape)  # the first of equal costs
+    return turns[a], float(slides[s])
 
 
 def _even(n: int, k: int) -> np.ndarray:
