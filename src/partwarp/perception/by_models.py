@@ -117,8 +117,8 @@ def _search(probe: np.ndarray, left: np.ndarray, cap: np.ndarray, seen: cKDTree,
     moved = np.einsum("kj,aij->aki", probe, turns)[:, None] + offsets[None, :, None]
     on_surface = seen.query(moved.reshape(-1, 3))[0].reshape(*moved.shape[:3])
     cost = np.minimum(gaps, cap).mean(2) + np.minimum(on_surface, EXPLAINED_M).mean(2)
-    a, s = np.unravel_index(int(np.argmin(cost)), cost.shape)  # the first of equal costs
-    return turns[a], float(slides[s])
+    turn, slide = np.unravel_index(int(np.argmin(cost)), cost.shape)  # the first of equals
+    return turns[turn], float(slides[slide])
 
 
 def _even(n: int, k: int) -> np.ndarray:

@@ -93,7 +93,7 @@ class NearestGrid:
         """Distances (m,) and indices (m,) of the (approximately) nearest points of z (m, 3)."""
         ijk = ((z - self.lo) / self.cell).astype(np.int64)
         cell = np.clip(ijk, 0, self.shape - 1, out=ijk) @ self.strides
-        near = np.take(self.candidate_points, cell, axis=0)  # np.take: 6x fancy indexing's speed
+        near = np.take(self.candidate_points, cell, axis=0)  # as [cell], 6x faster
         zf = z.astype(np.float32)
         d2 = np.square(near[:, 0] - zf[:, :1])
         d2 += np.square(near[:, 1] - zf[:, 1:2])
@@ -178,7 +178,7 @@ def coarse_align(shape: np.ndarray, normals: np.ndarray, x: np.ndarray, groups: 
             else:
                 dst.append(np.broadcast_to(seen, (len(R), *seen.shape)))
             cost = cost + (d**2).mean(1) / n_groups
-            src.append(np.take(points, j, axis=0))  # np.take: fancy indexing's, faster
+            src.append(np.take(points, j, axis=0))  # as points[j], 5x faster for 2-D j
             src_n.append(np.take(point_normals, j, axis=0))
             wts.append(np.full(n_keep, 1.0 / (n_keep * n_groups)))
         if it == opt.coarse_iterations:

@@ -87,7 +87,7 @@ def refine(problem: Problem, R: np.ndarray, t: np.ndarray, v: np.ndarray, log_si
             idx = problem.visible_idx
             obs, mod, w = add_visible_matches(q[idx] + t, model.normals[idx] @ R.T, problem,
                                                obs, mod, w, idx)
-        q_mod = np.take(q, mod, axis=0)  # np.take: fancy indexing's result, faster
+        q_mod = np.take(q, mod, axis=0)  # as q[mod], faster (so the gathers below)
         r = q_mod + t - np.take(x, obs, axis=0)  # (m, 3)
         # the warp's effect on normals is ignored: canonical normals, rotated (and, scaled
         # per axis or stretched, sheared as a surface's normals are)
