@@ -6,11 +6,21 @@ import json
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 from partwarp.geometry import make_pose
 from partwarp.objects import get_family
 from partwarp.perception import Frame, FramesError, load_frames, save_frames
-from partwarp.perception.by_models import label_by_models, match_categories, place_small_parts
+from partwarp.perception.by_models import (
+    EXPLAINED_M,
+    SLIDES,
+    TURN_STEP_DEG,
+    _search,
+    label_by_models,
+    match_categories,
+    place_small_parts,
+)
 from partwarp.perception.perceive import perceive, score, true_labels
 from partwarp.perception.scene import find_table, fuse_frames, objects_on_table
 from partwarp.sim.cameras import render_frame, rndf_cameras
@@ -170,6 +180,30 @@ def test_a_small_part_is_moved_to_the_points_the_main_part_leaves():
     # a small part already where the points are stays
     kept = place_small_parts(cup, handle, up, np.concatenate([cup, handle]))
     assert np.linalg.norm(kept.mean(0) - handle.mean(0)) < 1e-6
+
+
+def test_the_placement_search_picks_the_cheapest_placement_of_the_moved_part():
+    # scoring the points left against the part moved back must equal moving the part itself
+    rng = np.random.default_rng(1)
+    up, centre, slides = np.array([0.0, 0.6, 0.8]), np.array([0.01, -0.02, 0.03]), SLIDES * 0.1
+    probe = rng.normal(0, 0.02, (60, 3)) + [0.03, 0.0, 0.0]
+    # the points left: the part 75 degrees round and 3 slides up, with noise and strays
+    true_turn = Rotation.from_rotvec(np.radians(75.0) * up).as_matrix()
+    left = np.concatenate([probe @ true_turn.T + centre + slides[11] * up
+                           + rng.normal(0, 0.002, probe.shape), rng.normal(0, 0.04, (20, 3))])
+    cap, seen = np.full(len(left), 1.0), cKDTree(left)  # uncapped: a wrong turn costs
+    turn, slide = _search(probe, left, cap, seen, centre, up, slides)
+    costs = {}
+    for angle in np.radians(np.arange(0.0, 360.0, TURN_STEP_DEG)):
+        rot = Rotation.from_rotvec(angle * up).as_matrix()
+        for shift in slides:
+            moved = probe @ rot.T + centre + shift * up
+            costs[angle, shift] = (np.minimum(cKDTree(moved).query(left)[0], cap).mean()
+                                   + np.minimum(seen.query(moved)[0], EXPLAINED_M).mean())
+    angle, shift = min(costs, key=costs.get)
+    assert np.allclose(turn, Rotation.from_rotvec(angle * up).as_matrix())
+    assert slide == pytest.approx(shift)
+    assert np.allclose(turn, true_turn) and slide == pytest.approx(slides[11])
 
 
 def test_a_model_that_fits_nothing_on_the_table_is_refused(models):
