@@ -173,8 +173,9 @@ def test_a_teapot_skill_pours_from_watering_cans_through_the_part_map(can_bench,
     assert all("lid" not in pair for pair in (*skill.interactions, *skill.relations))
     assert lesson.models["watering_can"] is skill.child_model  # perception by models uses it
     # the other way: the can fitted with the teapot's models, the lid left out
+    task = get_task("watering-can-over-mug")
     teapot_skill = learn_skill(lesson.demo, lesson.models["teapot"], lesson.models["mug"],
-                               self_trials=0)
+                               self_trials=0, delta=task.interaction_m)
     for i in range(can_bench.config.trials):
         trial = run_trial_details(can_bench, i, world)
         assert trial.scene.child.category == "watering_can"
@@ -183,6 +184,6 @@ def test_a_teapot_skill_pours_from_watering_cans_through_the_part_map(can_bench,
         assert sorted(psw.transfer.child_fit.fits) == ["body", "handle", "spout"]
         assert psw.result.poured is not None and psw.result.offset_m is not None
         as_teapot = transfer(teapot_skill, trial.child_seen, trial.parent_seen,
-                             part_map=get_task("watering-can-over-mug").part_map)
+                             part_map=task.part_map)
         assert "lid" in as_teapot.child_fit.missing  # no counterpart: not fitted, not used
         assert all("lid" not in pair for pair in as_teapot.relations)
