@@ -45,6 +45,21 @@ def test_size_is_kept_not_normalised():
     assert widths[2] / widths[0] == pytest.approx(1.25 / 0.8, rel=0.1)
 
 
+@pytest.mark.parametrize(("family", "part"), [("mug", "handle"), ("rack", "branch")])
+def test_the_mean_shape_of_a_thin_part_is_as_thick_as_its_examples(family, part):
+    # the examples lie a few mm apart, more than the part is thick: warps that shuffle
+    # points round its cross-section (CPD alpha 0.01) averaged to a mean half as thick
+    # (measured 0.49 and 0.42 of the canonical's thickness; 0.90 and 0.90 with alpha 1)
+    examples = [o.parts[part].mesh for o in get_family(family).sample_many("train", 5, 1000)]
+    model = train_shape_model(examples, np.random.default_rng(1000), n_points=800,
+                              cpd_points=150)
+
+    def thickness(points: np.ndarray) -> float:
+        return float(np.linalg.svd(points - points.mean(axis=0), compute_uv=False)[-1])
+
+    assert thickness(model.generate_points(None)) > 0.8 * thickness(model.points)
+
+
 def test_normals_are_unit_surface_normals(model, meshes):
     canonical = meshes[model.metadata["canonical_index"]]
     np.testing.assert_allclose(np.linalg.norm(model.normals, axis=1), 1.0)

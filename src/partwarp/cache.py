@@ -28,7 +28,7 @@ from partwarp import __version__
 from partwarp.category import CategoryModel, train_category
 from partwarp.objects.base import PartObject
 
-CACHE_VERSION = 1  # bump when what a cache entry holds changes meaning
+CACHE_VERSION = 2  # bump when what a cache entry holds changes meaning (2: CPD alpha 1)
 
 
 def cache_root() -> Path:

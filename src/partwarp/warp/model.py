@@ -156,7 +156,7 @@ def train_shape_model(
     n_components: int | None = None,
     n_points: int = 5000,
     cpd_points: int = CPD_POINTS,
-    alpha: float = 0.01,
+    alpha: float = 1.0,
     beta: float = 0.3,
     degenerate_tol: float = 1e-6,
     metadata: dict[str, Any] | None = None,
