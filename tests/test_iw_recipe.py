@@ -1,6 +1,6 @@
 """The `iw` method runs interaction warping's own recipe (docs/skills.md, "IW against its
 reference"): every yaw start optimised with a scale per axis, models of 10 training meshes with
-8 PCA dimensions and dense whole-object warps, the final pose the Kabsch alignment of the
+8 PCA dimensions and dense whole-object warps at the reference's CPD alpha, the final pose the Kabsch alignment of the
 interaction points alone. These tests pin what the method does, so that a change to the shared
 code cannot quietly weaken the baseline."""
 
@@ -29,8 +29,9 @@ def test_iw_fits_whole_objects_from_every_yaw_start_with_a_scale_per_axis():
 
 def test_iw_models_are_trained_on_ten_meshes_with_eight_dimensions():
     config = BenchConfig("mug-on-rack", methods=("psw", "iw"), trials=2)
-    # PSW keeps the run's models; IW's are its own, with dense whole-object warps
-    assert model_recipes(config) == ((config.n_train, False), (10, True))
+    # PSW keeps the run's models; IW's are its own, with dense whole-object warps and the
+    # reference's CPD alpha
+    assert model_recipes(config) == ((config.n_train, False, None), (10, True, 0.01))
     rng = np.random.default_rng(0)
     blobs = [rng.normal(size=(60, 3)) * [1.0, 1.0 + 0.05 * i, 1.0] for i in range(IW.n_train)]
     assert train_shape_model(blobs, rng, n_points=60, cpd_points=30).n_components == 8

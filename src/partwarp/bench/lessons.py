@@ -134,21 +134,23 @@ def ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-Recipe = tuple[int, bool]
-"""How a method's category models are trained: objects per category, and whether the
-whole-object model's CPD is dense (``train_category``'s ``dense_whole``)."""
+Recipe = tuple[int, bool, float | None]
+"""How a method's category models are trained: objects per category, whether the
+whole-object model's CPD is dense (``train_category``'s ``dense_whole``), and the CPD's alpha
+(None: the default)."""
 
 
 def model_recipe(config: BenchConfig, method: str) -> Recipe:
-    """The recipe of ``method``'s models (``Method.n_train``, ``Method.dense_whole``; the run's
-    ``n_train`` where the method names none)."""
+    """The recipe of ``method``'s models (``Method.n_train``, ``Method.dense_whole``,
+    ``Method.cpd_alpha``; the run's ``n_train`` where the method names none)."""
     m = get_method(method)
-    return m.n_train or config.n_train, m.dense_whole
+    return m.n_train or config.n_train, m.dense_whole, m.cpd_alpha
 
 
 def model_recipes(config: BenchConfig) -> tuple[Recipe, ...]:
     """The recipes of the run's models: the run's own first, then the methods' own."""
-    recipes = [(config.n_train, False)] + [model_recipe(config, m) for m in config.methods]
+    recipes = [(config.n_train, False, None)] + [model_recipe(config, m)
+                                                for m in config.methods]
     return tuple(dict.fromkeys(recipes))
 
 
@@ -164,16 +166,16 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
     with threadpool_limits(1), World() as world:
         recipes = model_recipes(config)
         objects = {n: {c: _drawn(config, given, c, n, seed) for c in (task.teacher, task.parent)}
-                   for n, _ in recipes}
+                   for n, *_ in recipes}
         models: dict[Recipe, dict[str, CategoryModel]] = {}
         for recipe in recipes:  # the run's own first, from the lesson's stream
-            n, _ = recipe
+            n = recipe[0]
             own = recipe != recipes[0]
             stream = np.random.default_rng([*seed, MODELS_STREAM, n]) if own else rng
             models[recipe] = {}
             for category, objs in objects[n].items():
                 models[recipe][category] = trainer(objs, stream, **train_options,
-                                                   **_whole_of(recipe))
+                                                   **_options_of(recipe))
                 step()
         child, parent = _demo_objects(task, objects[config.n_train], config, rng)
         scene = sample_scene(child, parent, rng)
@@ -196,17 +198,19 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
             for recipe in recipes:
                 objs = _drawn(config, given, task.child, recipe[0], seed)
                 models[recipe][task.child] = trainer(objs, rng, **train_options,
-                                                     **_whole_of(recipe))
+                                                     **_options_of(recipe))
                 step()
             skills = {m: retarget(s, models[model_recipe(config, m)][task.child], task.part_map)
                       for m, s in skills.items()}
     return Lesson(index, seed, demo, scene, skills, models[recipes[0]])
 
 
-def _whole_of(recipe: Recipe) -> dict[str, bool]:
-    """The trainer's options for a recipe's whole-object model (none for the run's own: its
-    cache keys stay as before)."""
-    return {"dense_whole": True} if recipe[1] else {}
+def _options_of(recipe: Recipe) -> dict[str, Any]:
+    """The trainer's options for a recipe (none for the run's own: its cache keys stay as
+    before)."""
+    _, dense, alpha = recipe
+    return {**({"dense_whole": True} if dense else {}),
+            **({"alpha": alpha} if alpha is not None else {})}
 
 
 def _drawn(config: BenchConfig, given: Mapping[str, Sequence[PartObject]], category: str, n: int,

@@ -34,8 +34,9 @@ class Method:
     (:class:`partwarp.skill.placement.Clearance`; 0: none); ``n_train``: training objects per
     category of its models (None: the run's);
     ``dense_whole``: their whole-object model registers as many CPD points per part as a part
-    model (:func:`partwarp.category.train_category`); :mod:`partwarp.bench.lessons` trains a
-    method's models apart when they differ from the run's.
+    model (:func:`partwarp.category.train_category`); ``cpd_alpha``: the CPD smoothness weight
+    of its models (None: :func:`partwarp.warp.train_shape_model`'s); :mod:`partwarp.bench.lessons`
+    trains a method's models apart when they differ from the run's.
     """
 
     name: str
@@ -46,6 +47,7 @@ class Method:
     clearance_weight: float = CLEARANCE_WEIGHT
     n_train: int | None = None
     dense_whole: bool = False
+    cpd_alpha: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("surface_weight", "clearance_weight"):
@@ -62,10 +64,13 @@ class Method:
 # whole-object warps register dense clouds. What still differs is in docs/skills.md. Its fits
 # match observed points to every model point, as its reference does: restricted to surface
 # facing a camera (FitOptions.facing_margin), IW's median offset grew in 13 of 20 mug-on-rack
-# trials (success 3 -> 1 of 20) while PSW's stayed the same.
+# trials (success 3 -> 1 of 20) while PSW's stayed the same. Its CPD keeps the reference's
+# alpha 0.01: at PSW's alpha 1 its success fell, 0.163 -> 0.117 (mug on rack `wide`, seed 0)
+# and 0.11 -> 0.09 (seed 1000).
 IW_RECIPE = Method("iw", "whole", False,
                    fit=FitOptions(n_refine=12, axis_scale=True, facing_margin=None),
-                   surface_weight=0.0, clearance_weight=0.0, n_train=10, dense_whole=True)
+                   surface_weight=0.0, clearance_weight=0.0, n_train=10, dense_whole=True,
+                   cpd_alpha=0.01)
 
 # PSW's slender parts (a spout, a peg) may stretch along their axis: a skill learned on
 # teapots reaches a watering can's spout tip, twice as far out (docs/pouring.md)
