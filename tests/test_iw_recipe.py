@@ -1,17 +1,18 @@
 """The `iw` method runs interaction warping's own recipe (docs/skills.md, "IW against its
 reference"): every yaw start optimised with a scale per axis, models of 10 training meshes with
-8 PCA dimensions and dense whole-object warps at the reference's CPD alpha, the final pose the Kabsch alignment of the
-interaction points alone. These tests pin what the method does, so that a change to the shared
-code cannot quietly weaken the baseline."""
+8 PCA dimensions and dense whole-object warps at the reference's CPD alpha, the final pose the
+Kabsch alignment of the interaction points alone. These tests pin what the method does, so
+that a change to the shared code cannot quietly weaken the baseline."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from partwarp.bench import BenchConfig
 from partwarp.bench.lessons import model_recipes
 from partwarp.geometry import kabsch, make_pose, transform_points, yaw_matrix
-from partwarp.skill.method import get_method
+from partwarp.skill.method import Method, get_method
 from partwarp.skill.placement import fit_placement
 from partwarp.warp import train_shape_model
 from partwarp.warp.coarse import start_rotations
@@ -35,6 +36,8 @@ def test_iw_models_are_trained_on_ten_meshes_with_eight_dimensions():
     rng = np.random.default_rng(0)
     blobs = [rng.normal(size=(60, 3)) * [1.0, 1.0 + 0.05 * i, 1.0] for i in range(IW.n_train)]
     assert train_shape_model(blobs, rng, n_points=60, cpd_points=30).n_components == 8
+    with pytest.raises(ValueError, match="cpd_alpha must be None or > 0"):
+        Method("bad", "whole", False, cpd_alpha=0.0)
 
 
 def test_iw_places_by_the_kabsch_alignment_of_its_points_alone():

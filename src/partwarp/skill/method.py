@@ -53,6 +53,8 @@ class Method:
         for name in ("surface_weight", "clearance_weight"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"Method.{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.cpd_alpha is not None and not self.cpd_alpha > 0:
+            raise ValueError(f"Method.cpd_alpha must be None or > 0, got {self.cpd_alpha!r}")
         if self.n_train is not None and self.n_train < 2:
             raise ValueError(f"Method.n_train must be None or at least 2, got {self.n_train!r}")
 
@@ -65,8 +67,8 @@ class Method:
 # match observed points to every model point, as its reference does: restricted to surface
 # facing a camera (FitOptions.facing_margin), IW's median offset grew in 13 of 20 mug-on-rack
 # trials (success 3 -> 1 of 20) while PSW's stayed the same. Its CPD keeps the reference's
-# alpha 0.01: at PSW's alpha 1 its success fell, 0.163 -> 0.117 (mug on rack `wide`, seed 0)
-# and 0.11 -> 0.09 (seed 1000).
+# alpha 0.01: at PSW's alpha 1 its success fell (seed 0, `wide`: mug on rack 0.163 -> 0.117,
+# bowl on mug 0.990 -> 0.933; mug on rack at seed 1000 0.11 -> 0.09).
 IW_RECIPE = Method("iw", "whole", False,
                    fit=FitOptions(n_refine=12, axis_scale=True, facing_margin=None),
                    surface_weight=0.0, clearance_weight=0.0, n_train=10, dense_whole=True,
