@@ -25,7 +25,7 @@ from contextlib import nullcontext
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -134,23 +134,25 @@ def ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-Recipe = tuple[int, bool, float | None]
-"""How a method's category models are trained: objects per category, whether the
-whole-object model's CPD is dense (``train_category``'s ``dense_whole``), and the CPD's alpha
-(None: the default)."""
+class Recipe(NamedTuple):
+    """How a method's category models are trained."""
+
+    n_train: int  # objects per category
+    dense_whole: bool  # the whole-object model's CPD is dense (``train_category``'s)
+    cpd_alpha: float | None  # None: ``train_shape_model``'s default
 
 
 def model_recipe(config: BenchConfig, method: str) -> Recipe:
     """The recipe of ``method``'s models (``Method.n_train``, ``Method.dense_whole``,
     ``Method.cpd_alpha``; the run's ``n_train`` where the method names none)."""
     m = get_method(method)
-    return m.n_train or config.n_train, m.dense_whole, m.cpd_alpha
+    return Recipe(m.n_train or config.n_train, m.dense_whole, m.cpd_alpha)
 
 
 def model_recipes(config: BenchConfig) -> tuple[Recipe, ...]:
     """The recipes of the run's models: the run's own first, then the methods' own."""
-    recipes = [(config.n_train, False, None)] + [model_recipe(config, m)
-                                                for m in config.methods]
+    recipes = [Recipe(config.n_train, False, None)] + [model_recipe(config, m)
+                                                      for m in config.methods]
     return tuple(dict.fromkeys(recipes))
 
 
@@ -169,11 +171,11 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
                    for n, *_ in recipes}
         models: dict[Recipe, dict[str, CategoryModel]] = {}
         for recipe in recipes:  # the run's own first, from the lesson's stream
-            n = recipe[0]
             own = recipe != recipes[0]
-            stream = np.random.default_rng([*seed, MODELS_STREAM, n]) if own else rng
+            stream = (np.random.default_rng([*seed, MODELS_STREAM, recipe.n_train]) if own
+                      else rng)
             models[recipe] = {}
-            for category, objs in objects[n].items():
+            for category, objs in objects[recipe.n_train].items():
                 models[recipe][category] = trainer(objs, stream, **train_options,
                                                    **_options_of(recipe))
                 step()
@@ -196,7 +198,7 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
             step()
         if task.part_map is not None:  # after the demonstration: its draws stay as they were
             for recipe in recipes:
-                objs = _drawn(config, given, task.child, recipe[0], seed)
+                objs = _drawn(config, given, task.child, recipe.n_train, seed)
                 models[recipe][task.child] = trainer(objs, rng, **train_options,
                                                      **_options_of(recipe))
                 step()
@@ -208,9 +210,8 @@ def _learn_lesson(config: BenchConfig, given: Mapping[str, Sequence[PartObject]]
 def _options_of(recipe: Recipe) -> dict[str, Any]:
     """The trainer's options for a recipe (none for the run's own: its cache keys stay as
     before)."""
-    _, dense, alpha = recipe
-    return {**({"dense_whole": True} if dense else {}),
-            **({"alpha": alpha} if alpha is not None else {})}
+    return {**({"dense_whole": True} if recipe.dense_whole else {}),
+            **({"alpha": recipe.cpd_alpha} if recipe.cpd_alpha is not None else {})}
 
 
 def _drawn(config: BenchConfig, given: Mapping[str, Sequence[PartObject]], category: str, n: int,
